@@ -1,0 +1,61 @@
+# gyrocompass_sim: set-up, tests, demo and benchmarks.
+# Everything runs from a local virtual environment (.venv) holding the pinned
+# ROS 2 Jazzy wheels, and a colcon workspace built into install/.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+# DDS discovery stays on loopback: nothing here may multicast onto the network.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+
+PYTHON ?= python3
+VENV := $(CURDIR)/.venv
+VENV_STAMP := $(VENV)/.installed
+BUILD_STAMP := $(CURDIR)/install/.built
+REQUIREMENTS := requirements/ros.txt requirements/python.txt requirements/constraints.txt
+BUILD_INPUTS := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml \
+                package.xml setup.py setup.cfg $(wildcard config/*.yaml config/sweeps/*.yaml)
+
+# Sourced before every command that needs ROS: the venv is the underlay's prefix.
+ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) CMAKE_PREFIX_PATH=$(VENV) \
+           && source $(CURDIR)/install/setup.bash
+
+.PHONY: help setup test demo bench soak clean
+
+help:
+	@echo "make demo    set up everything, then run the default scenario through the ROS graph"
+	@echo "make test    set up everything, then run the test suite"
+	@echo "make setup   create .venv, install the pinned wheels and build with colcon into install/"
+	@echo "make bench   run the benchmarks under bench/ (writes bench/results.json and BENCHMARKS.md)"
+	@echo "make clean   remove build/, install/, log/ (keeps .venv)"
+
+$(VENV_STAMP): $(REQUIREMENTS)
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet -c requirements/constraints.txt -r requirements/ros.txt -r requirements/python.txt
+	touch $@
+
+$(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
+	mkdir -p $(CURDIR)/log
+	source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) CMAKE_PREFIX_PATH=$(VENV) \
+	  && colcon --log-level error build --symlink-install --base-paths . msg_defs \
+	     --event-handlers console_direct- console_stderr- --cmake-args -DBUILD_TESTING=OFF -Wno-dev \
+	     > $(CURDIR)/log/colcon-build.txt 2>&1 || { cat $(CURDIR)/log/colcon-build.txt; exit 1; }
+	touch $@
+
+setup: $(BUILD_STAMP)
+
+test: setup
+	$(ROS_ENV) && python -m pytest -q tests
+
+demo: setup
+	$(ROS_ENV) && python -m gyrocompass_sim.demo
+
+bench: setup
+	$(ROS_ENV) && python -m bench
+
+soak: setup
+	$(ROS_ENV) && python -m bench.soak
+
+clean:
+	rm -rf build install log

@@ -1,0 +1,7 @@
+"""``python -m gyrocompass_sim``: the ``gyrocompass`` command line."""
+
+import sys
+
+from gyrocompass_sim.cli import main
+
+sys.exit(main())
