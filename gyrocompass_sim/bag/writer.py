@@ -1,0 +1,364 @@
+"""Writing bags in the rosbag2 (Jazzy) MCAP layout.
+
+A bag is a directory ``NAME/`` holding ``NAME_0.mcap`` (``NAME_1.mcap``, ... after splits) and,
+once the writer is closed, ``metadata.yaml``. Each MCAP file has
+
+* profile ``ros2``; one ``ros2msg`` schema per type, holding the full concatenated definition
+  (:mod:`gyrocompass_sim.bag.schema`); one ``cdr`` channel per topic, with channel metadata
+  ``offered_qos_profiles`` (the YAML string rosbag2 writes, the same profiles as metadata.yaml)
+  and ``topic_type_hash`` (RIHS01);
+* zstd-compressed chunks with message indexes, statistics, chunk/metadata indexes and summary
+  offsets (the mcap writer's defaults);
+* a metadata record ``gyrocompass_sim.config`` right after the header, holding the simulation
+  configuration: one entry per parameter, the key being the parameter name and the value its
+  JSON text (``json.dumps``; non-finite floats as ``NaN``/``Infinity``);
+* a metadata record ``rosbag2`` before the summary, keys ``serialized_metadata`` (the bag
+  description as metadata.yaml holds it, without the top-level key, as of this file's close)
+  and ``ROS_DISTRO``.
+
+Durability: the writer ends the chunk in progress (and hands it to the OS) whenever it holds
+``flush_interval_ns`` of message log time, or ``chunk_size`` bytes; :meth:`BagWriter.flush_if_due`
+does the same from a timer when messages stop coming. A killed writer therefore loses at most
+the chunk in progress, and ``gyrocompass check --salvage`` rebuilds the rest.
+
+Splitting: a new file starts before a message whose log time is ``split_max_duration_ns`` or
+more after the first message of the current file, or at the first chunk boundary at which the
+current file holds ``split_max_bytes`` or more (so a file exceeds it by less than a chunk).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import mcap
+from mcap.writer import CompressionType, Writer
+
+import gyrocompass_sim
+from gyrocompass_sim.bag import metadata as metadata_mod
+from gyrocompass_sim.bag import qos as qos_mod
+from gyrocompass_sim.bag import schema as schema_mod
+from gyrocompass_sim.bag.errors import BagError, BagExistsError, UnknownTopicError
+from gyrocompass_sim.bag.metadata import BagMetadata, FileInfo, TopicInfo
+from gyrocompass_sim.bag.qos import QosProfile
+
+CONFIG_RECORD_NAME = 'gyrocompass_sim.config'
+ROSBAG2_RECORD_NAME = 'rosbag2'
+PROFILE = 'ros2'
+SCHEMA_ENCODING = 'ros2msg'
+MESSAGE_ENCODING = 'cdr'
+LIBRARY = f'gyrocompass_sim {gyrocompass_sim.__version__} (mcap-python {mcap.__version__})'
+
+# Opcode, record length, channel id, sequence, log and publish time of an MCAP Message record.
+_MESSAGE_RECORD_OVERHEAD_BYTES = 1 + 8 + 2 + 4 + 8 + 8
+_NEVER = 2**64  # later than any uint64 log time
+
+
+def _json_default(value: Any) -> Any:
+    if hasattr(value, 'tolist'):  # numpy scalars and arrays
+        return value.tolist()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, (set, frozenset)):
+        return sorted(value)
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f'configuration value {value!r} of type {type(value).__name__} '
+                    'cannot be stored as JSON')
+
+
+def encode_config(config: Mapping[str, object]) -> dict[str, str]:
+    """The ``gyrocompass_sim.config`` record's map: parameter name -> JSON text of its value."""
+    return {str(name): json.dumps(value, default=_json_default, sort_keys=True)
+            for name, value in config.items()}
+
+
+def decode_config(record: Mapping[str, str]) -> dict[str, object]:
+    """The inverse of :func:`encode_config`."""
+    return {name: json.loads(text) for name, text in record.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Topic:
+    name: str
+    type_name: str
+    offered_qos_profiles: tuple[QosProfile, ...]
+    type_hash: str
+    schema_text: str
+
+
+class _File:
+    """One MCAP file being written."""
+
+    def __init__(self, path: Path, chunk_size: int, compression: CompressionType) -> None:
+        self.path = path
+        self.stream = open(path, 'xb')  # noqa: SIM115 - closed in close()
+        # Chunks are ended by BagWriter, never by the mcap writer's own size rule.
+        self.mcap = Writer(self.stream, chunk_size=_NEVER, compression=compression)
+        self.mcap.start(profile=PROFILE, library=LIBRARY)
+        self.chunk_size = chunk_size
+        self.schema_ids: dict[str, int] = {}
+        self.channel_ids: dict[str, int] = {}
+        self.counts: dict[int, int] = {}
+        self.first_ns = _NEVER
+        self.last_ns = -1
+        self.message_count = 0
+
+    def info(self) -> FileInfo:
+        if not self.message_count:
+            return FileInfo(self.path.name, 0, 0, 0)
+        return FileInfo(self.path.name, self.first_ns, self.last_ns - self.first_ns,
+                        self.message_count)
+
+
+class BagWriter:
+    """Writes a bag directory (see the module documentation for the layout).
+
+    :param bag_dir: the bag directory; created, and must not hold files yet.
+    :param config: the simulation's parameters (name -> JSON-serialisable value), stored in
+        every file as the ``gyrocompass_sim.config`` metadata record; None stores none.
+    :param split_max_bytes: start a new file once a file holds this many bytes (0: never).
+    :param split_max_duration_ns: start a new file once a file spans this much log time
+        (0: never).
+    :param flush_interval_ns: end the chunk in progress once it spans this much log time.
+    :param chunk_size: end the chunk in progress once it holds this many uncompressed bytes.
+    """
+
+    def __init__(self, bag_dir: Path | str, *, config: Mapping[str, object] | None = None,
+                 split_max_bytes: int = 0, split_max_duration_ns: int = 0,
+                 flush_interval_ns: int = 1_000_000_000, chunk_size: int = 1 << 20,
+                 compression: str = 'zstd') -> None:
+        if split_max_bytes < 0 or split_max_duration_ns < 0:
+            raise ValueError('split limits must be >= 0 (0 means no split)')
+        if flush_interval_ns <= 0 or chunk_size <= 0:
+            raise ValueError('flush_interval_ns and chunk_size must be > 0')
+        self.bag_dir = Path(bag_dir)
+        if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
+            raise BagExistsError(f'{self.bag_dir} already exists and is not an empty directory')
+        self.bag_dir.mkdir(parents=True, exist_ok=True)
+        self._config = encode_config(config) if config is not None else None
+        self._split_max_bytes = split_max_bytes
+        self._split_max_duration_ns = split_max_duration_ns
+        self._flush_interval_ns = flush_interval_ns
+        self._chunk_size = min(chunk_size, split_max_bytes) if split_max_bytes else chunk_size
+        self._compression = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                             'none': CompressionType.NONE}[compression]
+        self._topics: dict[str, _Topic] = {}
+        self._topic_counts: dict[str, int] = {}
+        self._finished: list[FileInfo] = []
+        self._file: _File | None = None
+        self._closed = False
+        self._open_file()
+
+    # --- public API -----------------------------------------------------------------------
+
+    def add_topic(self, name: str, type_name: str,
+                  qos: QosProfile | Iterable[QosProfile] = qos_mod.RELIABLE, *,
+                  type_hash: str | None = None, schema_text: str | None = None) -> None:
+        """Register a topic before writing to it.
+
+        :param type_name: ``pkg/msg/Type``.
+        :param qos: the profile(s) the topic's publishers offer.
+        :param type_hash: RIHS01 hash; default: the installed type's.
+        :param schema_text: full ``ros2msg`` definition; default: the installed type's.
+        """
+        self._check_open()
+        if not name.startswith('/'):
+            raise ValueError(f'topic {name!r} must be an absolute name')
+        type_name = schema_mod.full_type_name(type_name)
+        profiles = (qos,) if isinstance(qos, QosProfile) else tuple(qos)
+        topic = _Topic(
+            name=name, type_name=type_name, offered_qos_profiles=profiles,
+            type_hash=type_hash if type_hash is not None else schema_mod.type_hash(type_name),
+            schema_text=(schema_text if schema_text is not None
+                         else schema_mod.message_definition(type_name)))
+        known = self._topics.get(name)
+        if known is not None:
+            if known != topic:
+                raise BagError(f'topic {name} is already registered as {known.type_name} '
+                               'with other QoS, hash or definition')
+            return
+        self._topics[name] = topic
+        self._topic_counts[name] = 0
+        assert self._file is not None
+        self._register(self._file, topic)
+
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None, sequence: int = 0) -> None:
+        """Write one serialized (CDR) message; ``log_time_ns`` is the receive time."""
+        if log_time_ns >= self._split_deadline_ns:
+            self._split_for(log_time_ns)
+        file = self._file
+        try:
+            channel_id = file.channel_ids[topic]
+        except (KeyError, AttributeError):
+            self._check_open()
+            raise UnknownTopicError(f'topic {topic} was not added to the bag') from None
+        file.mcap.add_message(channel_id, log_time_ns, data,
+                              log_time_ns if publish_time_ns is None else publish_time_ns,
+                              sequence)
+        file.counts[channel_id] += 1
+        file.message_count += 1
+        if log_time_ns < file.first_ns:
+            file.first_ns = log_time_ns
+            if self._split_max_duration_ns:
+                self._split_deadline_ns = log_time_ns + self._split_max_duration_ns
+        if log_time_ns > file.last_ns:
+            file.last_ns = log_time_ns
+        if not self._chunk_open:
+            self._chunk_open = True
+            self._flush_deadline_ns = log_time_ns + self._flush_interval_ns
+        self._pending_bytes += len(data) + _MESSAGE_RECORD_OVERHEAD_BYTES
+        if self._pending_bytes >= self._chunk_size or log_time_ns >= self._flush_deadline_ns:
+            self._end_chunk()
+
+    def flush(self) -> None:
+        """End the chunk in progress now and hand the file's bytes to the OS."""
+        self._check_open()
+        self._end_chunk()
+
+    def flush_if_due(self, now_ns: int) -> bool:
+        """End the chunk in progress if its first message is a flush interval older than now.
+
+        For a recorder's timer, so that a chunk does not stay open while no message comes.
+        Returns whether a chunk was ended.
+        """
+        if self._chunk_open and now_ns >= self._flush_deadline_ns:
+            self._end_chunk()
+            return True
+        return False
+
+    def close(self) -> BagMetadata:
+        """Finish the current file (summary, footer) and write metadata.yaml; idempotent."""
+        if self._closed:
+            return self.metadata()
+        self._finish_file()
+        self._closed = True
+        meta = self.metadata()
+        metadata_mod.write(self.bag_dir, meta)
+        return meta
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def message_count(self) -> int:
+        return sum(self._topic_counts.values()) + (
+            self._file.message_count if self._file else 0)
+
+    @property
+    def file_paths(self) -> list[Path]:
+        """The MCAP files written so far, the current one last."""
+        paths = [self.bag_dir / f.path for f in self._finished]
+        if self._file is not None:
+            paths.append(self._file.path)
+        return paths
+
+    def metadata(self) -> BagMetadata:
+        """The bag description as of now (what metadata.yaml holds after close)."""
+        files = tuple(self._finished) + ((self._file.info(),) if self._file else ())
+        counts = dict(self._topic_counts)
+        if self._file is not None:
+            for name, channel_id in self._file.channel_ids.items():
+                counts[name] += self._file.counts[channel_id]
+        start, duration, count = metadata_mod.summarize_files(files)
+        return BagMetadata(
+            topics=tuple(TopicInfo(name=t.name, type=t.type_name,
+                                   offered_qos_profiles=t.offered_qos_profiles,
+                                   type_description_hash=t.type_hash,
+                                   message_count=counts[t.name])
+                         for t in self._topics.values()),
+            files=files, starting_time_ns=start, duration_ns=duration, message_count=count,
+            relative_file_paths=tuple(f.path for f in files))
+
+    # --- internals ------------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BagError(f'the writer of {self.bag_dir} is closed')
+
+    def _open_file(self) -> None:
+        index = len(self._finished)
+        path = self.bag_dir / f'{self.bag_dir.name}_{index}.mcap'
+        file = _File(path, self._chunk_size, self._compression)
+        if self._config is not None:
+            file.mcap.add_metadata(CONFIG_RECORD_NAME, self._config)
+        for topic in self._topics.values():
+            self._register(file, topic)
+        self._file = file
+        self._chunk_open = False
+        self._pending_bytes = 0
+        self._flush_deadline_ns = _NEVER
+        self._split_deadline_ns = _NEVER
+
+    def _register(self, file: _File, topic: _Topic) -> None:
+        schema_id = file.schema_ids.get(topic.type_name)
+        if schema_id is None:
+            schema_id = file.mcap.register_schema(topic.type_name, SCHEMA_ENCODING,
+                                                  topic.schema_text.encode('utf-8'))
+            file.schema_ids[topic.type_name] = schema_id
+        channel_id = file.mcap.register_channel(
+            topic.name, MESSAGE_ENCODING, schema_id,
+            {'offered_qos_profiles': qos_mod.dump_profiles(topic.offered_qos_profiles),
+             'topic_type_hash': topic.type_hash})
+        file.channel_ids[topic.name] = channel_id
+        file.counts[channel_id] = 0
+
+    def _end_chunk(self) -> None:
+        file = self._file
+        assert file is not None
+        file.mcap.flush()
+        self._chunk_open = False
+        self._pending_bytes = 0
+        self._flush_deadline_ns = _NEVER
+        if self._split_max_bytes and file.message_count and \
+                file.stream.tell() >= self._split_max_bytes:
+            self._split_deadline_ns = -1  # split before the next message
+
+    def _split_for(self, log_time_ns: int) -> None:
+        """Called when a split deadline is reached; a file without messages is kept."""
+        file = self._file
+        if file is None:
+            self._check_open()
+            return
+        if not file.message_count:
+            self._split_deadline_ns = _NEVER
+            return
+        self._finish_file()
+        self._open_file()
+
+    def _finish_file(self) -> None:
+        file = self._file
+        assert file is not None
+        file.mcap.flush()
+        self._file = None
+        info = file.info()
+        for name, channel_id in file.channel_ids.items():
+            self._topic_counts[name] += file.counts[channel_id]
+        self._finished.append(info)
+        file.mcap.add_metadata(ROSBAG2_RECORD_NAME, {
+            'serialized_metadata': metadata_mod.dump_serialized(self.metadata()),
+            'ROS_DISTRO': metadata_mod.ROS_DISTRO,
+        })
+        file.mcap.finish()
+        file.stream.flush()
+        os.fsync(file.stream.fileno())
+        file.stream.close()
+
+
+def nanoseconds(seconds: float) -> int:
+    """Seconds (e.g. of a parameter) to integer nanoseconds; 0 for 0 or non-finite."""
+    if not math.isfinite(seconds) or seconds <= 0:
+        return 0
+    return int(round(seconds * 1e9))

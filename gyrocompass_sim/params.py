@@ -1,0 +1,216 @@
+"""The parameter table: every ROS parameter of the simulation, its type, default, unit and range.
+
+One table serves the node (which declares each entry with a ParameterDescriptor),
+the batch CLI and the sweeps (which read parameter YAML files), and validation.
+Degrees and knots appear here, at the boundary; :mod:`gyrocompass_sim.scenario`
+turns the values into SI dataclasses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+DOUBLE, INTEGER, STRING, BOOL = 'double', 'integer', 'string', 'bool'
+DOUBLE_ARRAY, STRING_ARRAY = 'double_array', 'string_array'
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot run; the message is one line saying what is wrong."""
+
+
+class ParameterError(ConfigError):
+    """A parameter value outside what is allowed; the message is one line naming it."""
+
+    def __init__(self, name: str, value, allowed: str):
+        super().__init__(f'parameter {name} = {value!r}: {allowed}')
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter.
+
+    Attributes:
+        name: the ROS parameter name, dotted (``start.latitude_deg``).
+        kind: one of DOUBLE, INTEGER, STRING, BOOL, DOUBLE_ARRAY, STRING_ARRAY.
+        default: its default value.
+        unit: the unit, '' if none.
+        description: one line.
+        min_value, max_value: the closed range of a number (or of each element).
+        choices: the allowed strings, or () for any.
+        exclusive_min, exclusive_max: True if min_value, max_value themselves are not allowed.
+        read_only: True if it cannot change once the node runs.
+    """
+
+    name: str
+    kind: str
+    default: object
+    unit: str
+    description: str
+    min_value: float = -math.inf
+    max_value: float = math.inf
+    choices: tuple = ()
+    exclusive_min: bool = False
+    exclusive_max: bool = False
+    read_only: bool = True
+
+    def allowed(self) -> str:
+        """The allowed range in words, for error messages and descriptors."""
+        if self.choices:
+            return 'must be one of ' + ', '.join(repr(c) for c in self.choices)
+        if self.kind in (DOUBLE, INTEGER, DOUBLE_ARRAY):
+            each = 'each element ' if self.kind == DOUBLE_ARRAY else ''
+            lower = '(' if self.exclusive_min else '['
+            upper = ')' if self.exclusive_max else ']'
+            unit = f' {self.unit}' if self.unit else ''
+            return f'{each}must be a finite number in {lower}{self.min_value:g}, {self.max_value:g}{upper}{unit}'
+        if self.kind == BOOL:
+            return 'must be true or false'
+        return f'must be a {self.kind.replace("_", " ")}'
+
+    def check(self, value):
+        """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        if self.kind == BOOL:
+            if not isinstance(value, bool):
+                raise ParameterError(self.name, value, self.allowed())
+            return value
+        if self.kind == STRING:
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                raise ParameterError(self.name, value, self.allowed())
+            return value
+        if self.kind == STRING_ARRAY:
+            if isinstance(value, str) or not isinstance(value, (list, tuple)):
+                raise ParameterError(self.name, value, 'must be a list of strings')
+            for item in value:
+                if not isinstance(item, str) or (self.choices and item not in self.choices):
+                    raise ParameterError(self.name, value, self.allowed())
+            return tuple(value)
+        if self.kind == DOUBLE_ARRAY:
+            if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+                raise ParameterError(self.name, value, 'must be a list of numbers')
+            return tuple(self._number(v, value) for v in value)
+        if self.kind == INTEGER:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParameterError(self.name, value, 'must be an integer')
+            self._range(value, value)
+            return value
+        return self._number(value, value)
+
+    def _number(self, v, whole):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(self.name, whole, self.allowed())
+        v = float(v)
+        self._range(v, whole)
+        return v
+
+    def _range(self, v, whole):
+        too_big = v >= self.max_value if self.exclusive_max else v > self.max_value
+        too_small = v <= self.min_value if self.exclusive_min else v < self.min_value
+        if not math.isfinite(v) or too_small or too_big:
+            raise ParameterError(self.name, whole, self.allowed())
+
+
+def _p(name, kind, default, unit, description, **kw) -> ParamSpec:
+    return ParamSpec(name, kind, default, unit, description, **kw)
+
+
+MODELS = ('koshlyakov', 'bashirov', 'bashirov_averaged')
+QOS_CHOICES = ('reliable', 'sensor_data')
+KNOT_MPS = 1852.0 / 3600.0
+
+PARAMETERS = (
+    _p('model', STRING, 'koshlyakov', '', 'the gyrocompass model', choices=MODELS),
+    _p('publish_rate_hz', DOUBLE, 10.0, 'Hz', 'rate of heading, imu, state and ship motion',
+       min_value=0.01, max_value=1000.0),
+    _p('real_time_factor', DOUBLE, 1.0, '', 'simulated seconds per wall second; 0 = as fast as possible',
+       min_value=0.0, max_value=1e6),
+    _p('duration_s', DOUBLE, 0.0, 's', 'length of the run; 0 = until stopped',
+       min_value=0.0, max_value=1e8),
+    _p('seed', INTEGER, 0, '', 'seed of the noise generator', min_value=0, max_value=2**63 - 1),
+    _p('frame_id', STRING, 'gyrocompass', '', 'frame_id of the heading, imu and state messages'),
+    _p('epoch_s', DOUBLE, 0.0, 's', 'simulation time at the start, since the Unix epoch; -1 = the wall '
+       'clock at start-up', min_value=-1.0, max_value=4e9),
+    _p('qos', STRING, 'reliable', '', 'QoS of the published topics', choices=QOS_CHOICES),
+    _p('start.latitude_deg', DOUBLE, 45.0, 'deg', 'latitude at the start, north positive',
+       min_value=-89.9, max_value=89.9, exclusive_min=True, exclusive_max=True),
+    _p('start.longitude_deg', DOUBLE, 0.0, 'deg', 'longitude at the start, east positive',
+       min_value=-180.0, max_value=180.0),
+    _p('start.heading_deg', DOUBLE, 0.0, 'deg', 'true heading at the start, clockwise from north',
+       min_value=0.0, max_value=360.0, exclusive_max=True),
+    _p('start.speed_kn', DOUBLE, 0.0, 'kn', 'speed over ground at the start', min_value=0.0, max_value=100.0),
+    _p('gyro.damping_b1', DOUBLE, 2.5e-4, '1/s', 'dissipation b1 of Koshlyakov (1.7)',
+       min_value=0.0, max_value=1.0),
+    _p('gyro.damping_b2', DOUBLE, 2.5e-4, '1/s', 'dissipation b2 of Koshlyakov (1.7)',
+       min_value=0.0, max_value=1.0),
+    _p('gyro.initial_azimuth_error_deg', DOUBLE, 0.0, 'deg',
+       'alpha(0): deviation of the sensitive element from its equilibrium (bashirov: from the meridian)',
+       min_value=-170.0, max_value=170.0),
+    _p('gyro.initial_tilt_beta_deg', DOUBLE, 0.0, 'deg', 'beta(0): initial tilt about the east axis',
+       min_value=-10.0, max_value=10.0),
+    _p('gyro.initial_tilt_gamma_deg', DOUBLE, 0.0, 'deg', 'gamma(0): initial tilt about the north axis',
+       min_value=-10.0, max_value=10.0),
+    _p('gyro.settled_amplitude_deg', DOUBLE, 0.25, 'deg',
+       'status is SETTLED while the free-oscillation amplitude stays below this', min_value=0.0,
+       max_value=90.0),
+    _p('maneuvers.kinds', STRING_ARRAY, [], '', 'segment kinds, in order',
+       choices=('cruise', 'turn', 'accelerate')),
+    _p('maneuvers.durations_s', DOUBLE_ARRAY, [], 's', 'segment durations', min_value=1e-3, max_value=1e8),
+    _p('maneuvers.turn_rates_dps', DOUBLE_ARRAY, [], 'deg/s',
+       'rate of turn of each segment, negative = port (0 unless a turn)', min_value=-30.0, max_value=30.0),
+    _p('maneuvers.speeds_kn', DOUBLE_ARRAY, [], 'kn', 'speed at the end of each segment',
+       min_value=0.0, max_value=100.0),
+    _p('noise.heading_stddev_deg', DOUBLE, 0.0, 'deg', 'white noise on the published heading',
+       min_value=0.0, max_value=10.0),
+    _p('noise.bias_stddev_deg', DOUBLE, 0.0, 'deg', 'stationary stddev of the Gauss-Markov heading bias',
+       min_value=0.0, max_value=10.0),
+    _p('noise.bias_correlation_time_s', DOUBLE, 3600.0, 's', 'correlation time of the Gauss-Markov bias',
+       min_value=1e-3, max_value=1e9),
+    _p('noise.quantization_deg', DOUBLE, 0.0, 'deg', 'resolution of the published heading; 0 = none',
+       min_value=0.0, max_value=10.0),
+
+    _p('nmea.rate_hz', DOUBLE, 1.0, 'Hz', 'rate of the NMEA 0183 sentences; 0 = none',
+       min_value=0.0, max_value=100.0),
+    _p('nmea.talker_id', STRING, 'HE', '', 'NMEA talker ID (HE = north-seeking gyro)'),
+    _p('nmea.udp_host', STRING, '', '', 'host to send NMEA datagrams to; empty = no UDP'),
+    _p('nmea.udp_port', INTEGER, 10110, '', 'UDP port of the NMEA datagrams', min_value=1, max_value=65535),
+    _p('bashirov.rotor_polar_inertia_kgm2', DOUBLE, 1.0e-3, 'kg m^2', 'C: polar moment of inertia of the rotor',
+       min_value=1e-9, max_value=1e3),
+    _p('bashirov.rotor_equatorial_inertia_kgm2', DOUBLE, 0.6e-3, 'kg m^2',
+       'A: equatorial moment of inertia of the rotor', min_value=1e-9, max_value=1e3),
+    _p('bashirov.rotor_speed_rpm', DOUBLE, 20000.0, 'rpm', 'spin rate of the rotor', min_value=1.0,
+       max_value=1e6),
+    _p('bashirov.casing_inertia_kgm2', DOUBLE_ARRAY, [2.0e-3, 2.0e-3, 2.0e-3], 'kg m^2',
+       "A1', A2', A3': principal moments of inertia of the casing", min_value=0.0, max_value=1e3),
+    _p('bashirov.gimbal_inertia_kgm2', DOUBLE_ARRAY, [3.0e-3, 3.0e-3, 3.0e-3], 'kg m^2',
+       'A1, A2, A3: principal moments of inertia of the outer gimbal', min_value=0.0, max_value=1e3),
+    _p('bashirov.mass_kg', DOUBLE, 1.0, 'kg', 'M: mass of the pendulous sensitive element',
+       min_value=1e-6, max_value=1e4),
+    _p('bashirov.pendulum_offset_m', DOUBLE, 6.43e-3, 'm',
+       'l: offset of the centre of mass below the suspension point', min_value=1e-9, max_value=10.0),
+    _p('bashirov.nutation', STRING, 'none', '',
+       "'none': start on the slow motion; 'excited': start at rest, which excites nutation",
+       choices=('none', 'excited')),
+    _p('bashirov.rtol', DOUBLE, 1e-10, '', 'relative tolerance of the nonlinear integrator',
+       min_value=1e-14, max_value=1e-3),
+)
+
+PARAMETERS_BY_NAME = {p.name: p for p in PARAMETERS}
+
+
+def validate(values: dict) -> dict:
+    """Every parameter checked and converted: the defaults, overridden by ``values``.
+
+    Raises ParameterError for an unknown name or a value outside its range.
+    """
+    out = {}
+    for name, value in values.items():
+        spec = PARAMETERS_BY_NAME.get(name)
+        if spec is None:
+            raise ParameterError(name, value, 'unknown parameter')
+        out[name] = spec.check(value)
+    for spec in PARAMETERS:
+        out.setdefault(spec.name, spec.check(spec.default))
+    return out

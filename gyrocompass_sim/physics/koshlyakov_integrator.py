@@ -1,0 +1,141 @@
+"""Integration of the gyrohorizon-compass along a route: Koshlyakov (1962) eqs. (1.4), (1.7), (1.5).
+
+The state y = (alpha1, P, delta1, Q, phi, lambda) is integrated with scipy's DOP853,
+one solver per segment, stepping on as samples are requested: the result at a
+sample time depends only on the scenario, never on how the samples are grouped into
+blocks, so a live node and the batch mode produce the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import DOP853
+
+from gyrocompass_sim.physics import koshlyakov
+from gyrocompass_sim.physics.earth import EARTH, Earth
+from gyrocompass_sim.physics.motion import PlannedSegment, Route
+
+RTOL = 1e-11
+
+
+class SegmentRhs:
+    """The right-hand side y' = f(t, y) on one segment, with the segment's kinematics inlined.
+
+    Koshlyakov (1962): x' from the first-order form of (1.4), (1.7); Omega from (1.5)
+    with d(alpha*)/dt in closed form; phi' = v_N / R, lambda' = v_E / (R cos phi).
+    """
+
+    def __init__(self, planned: PlannedSegment, damping: koshlyakov.Damping, earth: Earth):
+        self.t0 = planned.start_time_s
+        self.psi0 = planned.start.heading_rad
+        self.v0 = planned.start.speed_mps
+        self.rate = planned.turn_rate_rad_s
+        self.accel = planned.acceleration_mps2
+        self.b1, self.b2 = damping.b1_per_s, damping.b2_per_s
+        self.radius = earth.radius_m
+        self.u = earth.rotation_rate_rad_s
+        self.nu2 = earth.schuler_frequency_rad_s ** 2
+
+    def __call__(self, t, y):
+        tau = t - self.t0
+        psi = self.psi0 + self.rate * tau
+        v = self.v0 + self.accel * tau
+        c, s = math.cos(psi), math.sin(psi)
+        vn, ve = v * c, v * s
+        dvn = self.accel * c - self.rate * ve
+        dve = self.accel * s + self.rate * vn
+        a1, p, d1, q, phi = y[0], y[1], y[2], y[3], y[4]
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        big_v = self.radius * self.u * cphi + ve
+        dbig_v = -self.u * sphi * vn + dve
+        omega = (self.u * sphi + ve / self.radius * sphi / cphi
+                 + (dvn * big_v - vn * dbig_v) / (big_v * big_v))
+        da1 = p + omega * d1
+        dd1 = q - omega * a1
+        return np.array((da1,
+                         -self.nu2 * a1 + omega * q - 2.0 * self.b1 * da1,
+                         dd1,
+                         -self.nu2 * d1 - omega * p - 2.0 * self.b2 * dd1,
+                         vn / self.radius,
+                         ve / (self.radius * cphi)))
+
+
+class KoshlyakovIntegrator:
+    """States along the route at increasing sample times.
+
+    Args:
+        route: the planned route.
+        damping: b1, b2 of eq. (1.7).
+        x0: the initial compass state (alpha1, P, delta1, Q), see koshlyakov.initial_state.
+        end_time_s: the end of the run, s (inf for an open-ended run).
+        earth: the Earth model.
+        rtol: relative tolerance of DOP853.
+    """
+
+    def __init__(self, route: Route, damping: koshlyakov.Damping, x0, end_time_s: float = math.inf,
+                 earth: Earth = EARTH, rtol: float = RTOL):
+        self.route = route
+        self.damping = damping
+        self.earth = earth
+        self.end_time_s = end_time_s
+        self.rtol = rtol
+        x0 = np.asarray(x0, dtype=float)
+        # Tolerances on a common footing: P and Q are rates (m/s^2); divided by nu they
+        # compare with alpha1 and delta1 (m/s).
+        scale = max(float(np.hypot(x0[0], x0[2])), float(np.hypot(x0[1], x0[3])) / earth.schuler_frequency_rad_s,
+                    1e-6)
+        nu = earth.schuler_frequency_rad_s
+        self.atol = np.array((scale, scale * nu, scale, scale * nu, 1.0, 1.0)) * rtol * 1e-2
+        self.atol[4:] = 1e-15
+        self._segment = route.planned[0]
+        self._y = np.concatenate((x0, (route.start.latitude_rad, route.start.longitude_rad)))
+        self._solver = self._new_solver(self._segment, self._y)
+
+    def _new_solver(self, planned: PlannedSegment, y0: np.ndarray):
+        t_bound = min(planned.end_time_s, self.end_time_s)
+        y0 = y0.copy()
+        y0[4], y0[5] = planned.start.latitude_rad, planned.start.longitude_rad
+        return DOP853(SegmentRhs(planned, self.damping, self.earth), planned.start_time_s, y0, t_bound,
+                      rtol=self.rtol, atol=self.atol)
+
+    def _advance_segment(self) -> None:
+        """Step to the end of the current segment and start the next one from its state."""
+        while self._solver.status == 'running':
+            self._step()
+        self._segment = self.route.planned[self._segment.index + 1]
+        self._solver = self._new_solver(self._segment, self._solver.y)
+
+    def _step(self) -> None:
+        message = self._solver.step()
+        if self._solver.status == 'failed':
+            raise FloatingPointError(f'the integrator failed at t = {self._solver.t:.3f} s: {message}')
+
+    def states_at(self, t_s: np.ndarray) -> np.ndarray:
+        """y = (alpha1, P, delta1, Q, phi, lambda) at ``t_s``, shape (6, n).
+
+        ``t_s`` is increasing, lies within one segment (segment_at(t) the same for all)
+        and does not go back before earlier requests.
+        """
+        t_s = np.asarray(t_s, dtype=float)
+        out = np.empty((6, t_s.size))
+        if t_s.size == 0:
+            return out
+        while self._segment.end_time_s <= t_s[0]:
+            self._advance_segment()
+        solver = self._solver
+        i = 0
+        while i < t_s.size:
+            if solver.t_old is not None and t_s[i] <= solver.t and t_s[i] >= solver.t_old:
+                j = i + int(np.searchsorted(t_s[i:], solver.t, side='right'))
+                out[:, i:j] = solver.dense_output()(t_s[i:j]).reshape(6, -1)
+                i = j
+            elif t_s[i] == solver.t:
+                out[:, i] = solver.y
+                i += 1
+            else:
+                if solver.status != 'running':
+                    raise ValueError(f'sample time {t_s[i]} s lies beyond the end of the run')
+                self._step()
+        return out

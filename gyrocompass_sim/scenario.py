@@ -1,0 +1,213 @@
+"""Parameters to a frozen, validated scenario in SI units, and parameter YAML files.
+
+The one place where degrees and knots become radians and m/s, and where the
+cross-parameter rules are checked (array lengths, what each segment kind allows,
+the route's validity), so the node, the batch CLI and the sweeps refuse the same
+things with the same words.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import yaml
+
+from gyrocompass_sim import params
+from gyrocompass_sim.params import KNOT_MPS, ConfigError, ParameterError
+from gyrocompass_sim.physics.earth import EARTH, Earth
+from gyrocompass_sim.physics.koshlyakov import Damping
+from gyrocompass_sim.physics.motion import Route, RouteError, Segment, ShipState
+
+MANEUVER_ARRAYS = ('maneuvers.kinds', 'maneuvers.durations_s', 'maneuvers.turn_rates_dps',
+                   'maneuvers.speeds_kn')
+
+
+class ScenarioFileError(ConfigError):
+    """A parameter file that cannot be read."""
+
+
+@dataclass(frozen=True)
+class GyroConfig:
+    """The compass's damping and initial state (SI)."""
+
+    damping: Damping
+    initial_alpha_rad: float
+    initial_beta_rad: float
+    initial_gamma_rad: float
+    settled_amplitude_rad: float
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Noise on the published heading: white, a Gauss-Markov bias, and quantisation (SI)."""
+
+    heading_stddev_rad: float
+    bias_stddev_rad: float
+    bias_correlation_time_s: float
+    quantization_rad: float
+
+
+@dataclass(frozen=True)
+class NmeaConfig:
+    """NMEA 0183 output: sentences per second, talker ID, and an optional UDP target."""
+
+    rate_hz: float
+    talker_id: str
+    udp_host: str
+    udp_port: int
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """Everything one run needs, validated, in SI units.
+
+    ``parameters`` holds every parameter value (defaults included) as the user would
+    write it, sorted by name: it is what goes into a bag, and what the hash covers.
+    """
+
+    model: str
+    publish_rate_hz: float
+    real_time_factor: float
+    duration_s: float
+    seed: int
+    frame_id: str
+    epoch_s: float
+    qos: str
+    start: ShipState
+    segments: tuple
+    gyro: GyroConfig
+    noise: NoiseConfig
+    nmea: NmeaConfig
+    route: Route
+    earth: Earth
+    parameters: tuple
+
+    @property
+    def parameter_dict(self) -> dict:
+        return dict(self.parameters)
+
+    @property
+    def end_time_s(self) -> float:
+        """When the run ends: ``duration_s``, else the end of the last manoeuvre; inf if neither."""
+        if self.duration_s > 0.0:
+            return self.duration_s
+        return self.route.maneuvers_duration_s if self.segments else math.inf
+
+    def config_hash(self) -> str:
+        """SHA-256 of the full parameter set: two runs with the same hash are the same run."""
+        text = json.dumps(self.parameters, sort_keys=True, separators=(',', ':'))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _segments(values: dict, start_speed_mps: float) -> tuple:
+    kinds = values['maneuvers.kinds']
+    lengths = {name: len(values[name]) for name in MANEUVER_ARRAYS}
+    optional = ('maneuvers.turn_rates_dps', 'maneuvers.speeds_kn')
+    for name in MANEUVER_ARRAYS[1:]:
+        if lengths[name] != len(kinds) and not (name in optional and lengths[name] == 0):
+            raise ParameterError(name, list(values[name]),
+                                 'maneuvers.kinds, maneuvers.durations_s, maneuvers.turn_rates_dps and '
+                                 'maneuvers.speeds_kn must have the same length (got '
+                                 + ', '.join(str(lengths[n]) for n in MANEUVER_ARRAYS) + ')')
+    segments, speed = [], start_speed_mps
+    for i, kind in enumerate(kinds):
+        rate_dps = values['maneuvers.turn_rates_dps'][i] if lengths['maneuvers.turn_rates_dps'] else 0.0
+        end_kn = values['maneuvers.speeds_kn'][i] if lengths['maneuvers.speeds_kn'] else speed / KNOT_MPS
+        if kind == 'turn' and rate_dps == 0.0:
+            raise ParameterError(f'maneuvers.turn_rates_dps[{i}]', rate_dps, 'a turn needs a non-zero rate')
+        if kind != 'turn' and rate_dps != 0.0:
+            raise ParameterError(f'maneuvers.turn_rates_dps[{i}]', rate_dps,
+                                 f'must be 0 for a {kind} segment (only a turn turns)')
+        if kind != 'accelerate' and abs(end_kn * KNOT_MPS - speed) > 1e-9:
+            raise ParameterError(f'maneuvers.speeds_kn[{i}]', end_kn,
+                                 f'a {kind} keeps its speed ({speed / KNOT_MPS:g} kn); '
+                                 "change speed with an 'accelerate' segment")
+        end_mps = end_kn * KNOT_MPS if kind == 'accelerate' else speed
+        segments.append(Segment(kind, values['maneuvers.durations_s'][i], math.radians(rate_dps), end_mps))
+        speed = end_mps
+    return tuple(segments)
+
+
+def scenario_from_parameters(values: dict, earth: Earth = EARTH) -> Scenario:
+    """Validate parameter values (defaults fill the rest) into a Scenario.
+
+    Raises ConfigError (one line, naming the parameter, the value and what is allowed).
+    """
+    v = params.validate(values)
+    start = ShipState(math.radians(v['start.latitude_deg']), math.radians(v['start.longitude_deg']),
+                      math.radians(v['start.heading_deg']), v['start.speed_kn'] * KNOT_MPS)
+    segments = _segments(v, start.speed_mps)
+    if v['model'] != 'koshlyakov' and (start.speed_mps != 0.0 or segments):
+        raise ParameterError('model', v['model'], 'the nonlinear models have a fixed base: '
+                             'start.speed_kn must be 0 and maneuvers empty')
+    route = Route(start, segments, earth)
+    scenario = Scenario(
+        model=v['model'], publish_rate_hz=v['publish_rate_hz'], real_time_factor=v['real_time_factor'],
+        duration_s=v['duration_s'], seed=v['seed'], frame_id=v['frame_id'], epoch_s=v['epoch_s'],
+        qos=v['qos'], start=start, segments=segments,
+        gyro=GyroConfig(Damping(v['gyro.damping_b1'], v['gyro.damping_b2']),
+                        math.radians(v['gyro.initial_azimuth_error_deg']),
+                        math.radians(v['gyro.initial_tilt_beta_deg']),
+                        math.radians(v['gyro.initial_tilt_gamma_deg']),
+                        math.radians(v['gyro.settled_amplitude_deg'])),
+        noise=NoiseConfig(math.radians(v['noise.heading_stddev_deg']), math.radians(v['noise.bias_stddev_deg']),
+                          v['noise.bias_correlation_time_s'], math.radians(v['noise.quantization_deg'])),
+        nmea=NmeaConfig(v['nmea.rate_hz'], v['nmea.talker_id'], v['nmea.udp_host'], v['nmea.udp_port']),
+        route=route, earth=earth,
+        parameters=tuple(sorted((k, list(x) if isinstance(x, tuple) else x) for k, x in v.items())),
+    )
+    until = scenario.end_time_s if math.isfinite(scenario.end_time_s) else route.maneuvers_duration_s
+    try:
+        route.check(until)
+    except RouteError as err:
+        raise ConfigError(f'route refused: {err}') from None
+    return scenario
+
+
+def flatten(tree: dict, prefix: str = '') -> dict:
+    """Nested YAML mappings to dotted parameter names, as ROS 2 parameter files nest them."""
+    out = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def read_parameter_file(path, node_name: str = 'gyrocompass_node') -> dict:
+    """Parameter values from a ROS 2 parameter YAML file (``node: ros__parameters: ...``).
+
+    Takes the section of ``node_name`` (with or without a leading slash) or the
+    wildcard ``/**``; both merge, the node's own section winning.
+    """
+    path = Path(path)
+    try:
+        tree = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ScenarioFileError(f'cannot read {path}: {err.strerror}') from None
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ScenarioFileError(f'{path} is not valid YAML: {first}') from None
+    if not isinstance(tree, dict):
+        raise ScenarioFileError(f'{path}: expected a mapping of node names to ros__parameters')
+    merged = {}
+    for key in ('/**', '**', node_name.lstrip('/'), '/' + node_name.lstrip('/')):
+        section = tree.get(key)
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            merged.update(flatten(section['ros__parameters']))
+    if not merged and not any(isinstance(s, dict) and 'ros__parameters' in s for s in tree.values()):
+        raise ScenarioFileError(f'{path}: no ros__parameters section for {node_name} or /**')
+    return merged
+
+
+def load_scenario(path, overrides: dict | None = None, earth: Earth = EARTH) -> Scenario:
+    """A Scenario from a parameter file, with optional overrides by parameter name."""
+    values = read_parameter_file(path)
+    values.update(overrides or {})
+    return scenario_from_parameters(values, earth)

@@ -1,0 +1,183 @@
+"""A scenario to a stream of sample blocks: time, the ship's motion, the compass state, the outputs.
+
+Samples fall at t_k = k / publish_rate_hz. A block holds the samples of one segment
+within one stretch of BLOCK_S seconds of simulation time; the integrators do not
+depend on how samples are grouped, so the live node and the batch mode see the
+same numbers. Everything here is plain numpy: the ROS messages are built in
+:mod:`gyrocompass_sim.messages`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from gyrocompass_sim.noise import HeadingNoise
+from gyrocompass_sim.physics import koshlyakov, motion
+from gyrocompass_sim.physics.koshlyakov_integrator import KoshlyakovIntegrator
+from gyrocompass_sim.scenario import Scenario
+
+BLOCK_S = 60.0
+
+SETTLING, SETTLED, UNSTABLE = 0, 1, 2  # the constants of gyrocompass_msgs/msg/Heading
+
+# Beyond this azimuth amplitude the small-motion model of Koshlyakov does not hold.
+LINEAR_MODEL_LIMIT_RAD = math.pi / 2
+
+
+class SimulationDiverged(RuntimeError):
+    """The model left its range of validity (an unstable configuration, Omega > nu)."""
+
+
+@dataclass(frozen=True)
+class SampleBlock:
+    """A block of n consecutive samples of one segment; every array has shape (n,).
+
+    Angles in rad, speeds in m/s, rates in rad/s, times in s.
+    """
+
+    sequence: np.ndarray
+    t_s: np.ndarray
+    segment_index: int
+    segment_kind: str
+    segment_time_s: np.ndarray
+    latitude_rad: np.ndarray
+    longitude_rad: np.ndarray
+    true_heading_rad: np.ndarray
+    speed_mps: np.ndarray
+    v_north_mps: np.ndarray
+    v_east_mps: np.ndarray
+    rate_of_turn_rad_s: np.ndarray
+    acceleration_mps2: np.ndarray
+    speed_deviation_rad: np.ndarray
+    eastward_speed_mps: np.ndarray
+    omega_rad_s: np.ndarray
+    alpha_rad: np.ndarray
+    beta_rad: np.ndarray
+    gamma_rad: np.ndarray
+    alpha1_mps: np.ndarray
+    delta1_mps: np.ndarray
+    alpha_rate_rad_s: np.ndarray
+    beta_rate_rad_s: np.ndarray
+    p_alpha: np.ndarray
+    p_beta: np.ndarray
+    hamiltonian_j: np.ndarray
+    indicated_heading_rad: np.ndarray
+    heading_error_rad: np.ndarray
+    published_heading_rad: np.ndarray
+    heading_variance_rad2: float
+    indicated_rate_of_turn_rad_s: np.ndarray
+    status: np.ndarray
+
+    def __len__(self) -> int:
+        return self.t_s.size
+
+
+def wrap_pi(angle_rad):
+    """Wrap to (-pi, pi]."""
+    return math.pi - np.mod(math.pi - np.asarray(angle_rad), 2.0 * math.pi)
+
+
+def wrap_2pi(angle_rad):
+    """Wrap to [0, 2 pi)."""
+    out = np.mod(angle_rad, 2.0 * math.pi)
+    return np.where(out >= 2.0 * math.pi, 0.0, out)
+
+
+class Simulator:
+    """Iterates the sample blocks of a scenario, from t = 0 to its end (forever if it has none)."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.earth = scenario.earth
+        self.route = scenario.route
+        self.dt_s = 1.0 / scenario.publish_rate_hz
+        self.nu = self.earth.schuler_frequency_rad_s
+        self.noise = HeadingNoise(scenario.noise, self.dt_s, scenario.seed)
+        self._next_k = 0
+        first = self.route.planned[0]
+        g = self.earth.gravity_mps2
+        big_v0 = float(motion.eastward_inertial_speed(first.start.latitude_rad,
+                                                      first.kinematics(0.0).v_east_mps, self.earth))
+        gyro = scenario.gyro
+        x0 = koshlyakov.initial_state(gyro.initial_alpha_rad, gyro.initial_beta_rad, gyro.initial_gamma_rad,
+                                      big_v0, g)
+        self._amplitude0 = float(koshlyakov.deviation_amplitude_rad(x0[:, None], big_v0, self.nu)[0])
+        self.integrator = KoshlyakovIntegrator(self.route, gyro.damping, x0, scenario.end_time_s, self.earth)
+
+    @property
+    def sample_count(self) -> float:
+        """Number of samples in the run (inf for an open-ended run)."""
+        end = self.scenario.end_time_s
+        return math.floor(end * self.scenario.publish_rate_hz + 1e-9) + 1 if math.isfinite(end) else math.inf
+
+    def __iter__(self):
+        while self._next_k < self.sample_count:
+            yield self.next_block()
+
+    def next_block(self) -> SampleBlock:
+        """The next block: the samples of the current segment up to the next multiple of BLOCK_S."""
+        rate = self.scenario.publish_rate_hz
+        k0 = self._next_k
+        t0 = k0 / rate
+        planned = self.route.segment_at(t0)
+        block_end = min((math.floor(t0 / BLOCK_S) + 1) * BLOCK_S, planned.end_time_s)
+        k1 = max(k0 + 1, math.ceil(block_end * rate - 1e-9))
+        k1 = int(min(k1, self.sample_count))
+        ks = np.arange(k0, k1, dtype=np.uint64)
+        t = ks / rate
+        self._next_k = k1
+        return self._block(planned, ks, t)
+
+    def _block(self, planned: motion.PlannedSegment, ks: np.ndarray, t: np.ndarray) -> SampleBlock:
+        earth = self.earth
+        tau = t - planned.start_time_s
+        kin = planned.kinematics(tau)
+        y = self.integrator.states_at(t)
+        x, lat, lon = y[:4], y[4], y[5]
+        big_v = motion.eastward_inertial_speed(lat, kin.v_east_mps, earth)
+        alpha_star = kin.v_north_mps / big_v
+        omega = motion.omega_rad_s(lat, kin.v_north_mps, kin.v_east_mps, kin.dv_north_mps2, kin.dv_east_mps2,
+                                   earth)
+        alpha_star_rate = motion.speed_deviation_rate(lat, kin.v_north_mps, kin.v_east_mps, kin.dv_north_mps2,
+                                                      kin.dv_east_mps2, earth)
+        ang = koshlyakov.angles(x, big_v, earth.gravity_mps2)
+        # alpha = alpha1 / V, so alpha' = (alpha1' - alpha V') / V with alpha1' = P + Omega delta1.
+        dbig_v = -earth.rotation_rate_rad_s * np.sin(lat) * kin.v_north_mps + kin.dv_east_mps2
+        alpha_rate = (x[1] + omega * x[2] - ang.alpha * dbig_v) / big_v
+        beta_rate = (-x[0] / earth.radius_m + omega * x[3] / earth.gravity_mps2)
+        indicated = wrap_2pi(kin.heading_rad + alpha_star + ang.alpha)
+        status = self._status(planned, x, big_v, omega, t)
+        nan = np.full(t.size, math.nan)
+        return SampleBlock(
+            sequence=ks, t_s=t, segment_index=planned.index, segment_kind=planned.segment.kind,
+            segment_time_s=tau, latitude_rad=lat, longitude_rad=wrap_pi(lon),
+            true_heading_rad=kin.heading_rad, speed_mps=kin.speed_mps, v_north_mps=kin.v_north_mps,
+            v_east_mps=kin.v_east_mps, rate_of_turn_rad_s=kin.rate_of_turn_rad_s,
+            acceleration_mps2=kin.acceleration_mps2, speed_deviation_rad=alpha_star, eastward_speed_mps=big_v,
+            omega_rad_s=omega, alpha_rad=ang.alpha, beta_rad=ang.beta, gamma_rad=ang.gamma,
+            alpha1_mps=x[0], delta1_mps=x[2], alpha_rate_rad_s=alpha_rate, beta_rate_rad_s=beta_rate,
+            p_alpha=nan, p_beta=nan, hamiltonian_j=nan,
+            indicated_heading_rad=indicated, heading_error_rad=wrap_pi(indicated - kin.heading_rad),
+            published_heading_rad=self.noise.apply(indicated), heading_variance_rad2=self.noise.variance_rad2,
+            indicated_rate_of_turn_rad_s=kin.rate_of_turn_rad_s + alpha_star_rate + alpha_rate,
+            status=status,
+        )
+
+    def _status(self, planned, x, big_v, omega, t) -> np.ndarray:
+        amplitude = koshlyakov.deviation_amplitude_rad(x, big_v, self.nu)
+        limit = max(LINEAR_MODEL_LIMIT_RAD, 2.0 * self._amplitude0)
+        bad = ~np.isfinite(amplitude) | (amplitude > limit)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise SimulationDiverged(
+                f'the gyrocompass diverged at t = {t[k]:.1f} s on segment {planned.index} '
+                f'({planned.segment.kind}): azimuth amplitude {math.degrees(amplitude[k]):.1f} deg, '
+                f'|Omega|/nu = {abs(omega[k]) / self.nu:.2f}; the small-motion model no longer holds')
+        status = np.where(amplitude <= self.scenario.gyro.settled_amplitude_rad, SETTLED, SETTLING)
+        if planned.segment.kind != 'turn':
+            # Off a turn Omega is (nearly) constant and the frozen-time verdict (2.3) is the verdict.
+            status = np.where(np.abs(omega) >= self.nu, UNSTABLE, status)
+        return status.astype(np.uint8)
