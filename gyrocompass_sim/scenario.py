@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 
-from gyrocompass_sim import params
+from gyrocompass_sim import nmea, params
 from gyrocompass_sim.params import KNOT_MPS, ConfigError, ParameterError
 from gyrocompass_sim.physics.earth import EARTH, Earth
 from gyrocompass_sim.physics.koshlyakov import Damping
@@ -52,8 +52,8 @@ class NoiseConfig:
 
 
 @dataclass(frozen=True)
-class NmeaConfig:
-    """NMEA 0183 output: sentences per second, talker ID, and an optional UDP target."""
+class NmeaSettings:
+    """NMEA 0183 output: sentence sets per second (0 = none), talker ID, and an optional UDP target."""
 
     rate_hz: float
     talker_id: str
@@ -81,7 +81,7 @@ class Scenario:
     segments: tuple
     gyro: GyroConfig
     noise: NoiseConfig
-    nmea: NmeaConfig
+    nmea: NmeaSettings
     route: Route
     earth: Earth
     parameters: tuple
@@ -144,6 +144,10 @@ def scenario_from_parameters(values: dict, earth: Earth = EARTH) -> Scenario:
     if v['model'] != 'koshlyakov' and (start.speed_mps != 0.0 or segments):
         raise ParameterError('model', v['model'], 'the nonlinear models have a fixed base: '
                              'start.speed_kn must be 0 and maneuvers empty')
+    try:
+        nmea.validate_talker_id(v['nmea.talker_id'])
+    except ValueError as err:
+        raise ConfigError(f'parameter {err}') from None
     route = Route(start, segments, earth)
     scenario = Scenario(
         model=v['model'], publish_rate_hz=v['publish_rate_hz'], real_time_factor=v['real_time_factor'],
@@ -156,7 +160,7 @@ def scenario_from_parameters(values: dict, earth: Earth = EARTH) -> Scenario:
                         math.radians(v['gyro.settled_amplitude_deg'])),
         noise=NoiseConfig(math.radians(v['noise.heading_stddev_deg']), math.radians(v['noise.bias_stddev_deg']),
                           v['noise.bias_correlation_time_s'], math.radians(v['noise.quantization_deg'])),
-        nmea=NmeaConfig(v['nmea.rate_hz'], v['nmea.talker_id'], v['nmea.udp_host'], v['nmea.udp_port']),
+        nmea=NmeaSettings(v['nmea.rate_hz'], v['nmea.talker_id'], v['nmea.udp_host'], v['nmea.udp_port']),
         route=route, earth=earth,
         parameters=tuple(sorted((k, list(x) if isinstance(x, tuple) else x) for k, x in v.items())),
     )

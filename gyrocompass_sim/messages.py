@@ -1,0 +1,155 @@
+"""Sample blocks to ROS messages: the one place that builds messages.
+
+The live node publishes these objects and the batch mode serialises the same
+objects, so both emit the same bytes for the same scenario and seed.
+"""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from gyrocompass_msgs.msg import GyroState, Heading, ShipMotion
+from sensor_msgs.msg import Imu
+from std_msgs.msg import String
+
+from gyrocompass_sim import topics
+from gyrocompass_sim.nmea import NmeaScheduler, heading_sentences
+from gyrocompass_sim.noise import VARIANCE_FLOOR_RAD2
+from gyrocompass_sim.scenario import Scenario
+from gyrocompass_sim.simulator import UNSTABLE, SampleBlock
+
+EARTH_FRAME = 'earth'
+
+
+def stamp_ns(epoch_ns: int, sequence: int, rate_hz: float) -> int:
+    """Stamp of sample k, ns: exact integer arithmetic, so no float drift over long runs."""
+    return epoch_ns + round(sequence * 1e9 / rate_hz)
+
+
+def to_time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def quaternion_enu(heading_rad: float, beta_rad: float, gamma_rad: float) -> tuple:
+    """Orientation (x, y, z, w) of the compass frame in ENU (REP-103).
+
+    Yaw = pi/2 - heading (heading clockwise from north, yaw counter-clockwise from
+    east); the indicated horizon is tilted by beta about the east axis and gamma
+    about the north axis: q = q_east(beta) * q_north(gamma) * q_up(yaw).
+    """
+    yaw = math.pi / 2.0 - heading_rad
+    cb, sb = math.cos(beta_rad / 2.0), math.sin(beta_rad / 2.0)
+    cg, sg = math.cos(gamma_rad / 2.0), math.sin(gamma_rad / 2.0)
+    cy, sy = math.cos(yaw / 2.0), math.sin(yaw / 2.0)
+    # q_east(beta) * q_north(gamma) = (sb cg, cb sg, sb sg, cb cg) as (x, y, z, w).
+    x1, y1, z1, w1 = sb * cg, cb * sg, sb * sg, cb * cg
+    # ... * q_up(yaw) = (0, 0, sy, cy)
+    return (x1 * cy + y1 * sy, y1 * cy - x1 * sy, z1 * cy + w1 * sy, w1 * cy - z1 * sy)
+
+
+class MessageFactory:
+    """Builds the messages of every sample of a block, in publishing order."""
+
+    def __init__(self, scenario: Scenario, epoch_ns: int):
+        self.scenario = scenario
+        self.epoch_ns = epoch_ns
+        self.rate_hz = scenario.publish_rate_hz
+        self.frame_id = scenario.frame_id
+        self._nmea = NmeaScheduler(scenario.nmea.rate_hz) if scenario.nmea.rate_hz > 0.0 else None
+        self._talker_id = scenario.nmea.talker_id
+
+    def messages(self, block: SampleBlock):
+        """Yield (topic, message, stamp_ns) for every sample of ``block``, sample by sample."""
+        c = {name: getattr(block, name).tolist() for name in (
+            'sequence', 't_s', 'segment_time_s', 'latitude_rad', 'longitude_rad', 'true_heading_rad',
+            'speed_mps', 'v_north_mps', 'v_east_mps', 'rate_of_turn_rad_s', 'acceleration_mps2',
+            'speed_deviation_rad', 'eastward_speed_mps', 'omega_rad_s', 'alpha_rad', 'beta_rad', 'gamma_rad',
+            'alpha1_mps', 'delta1_mps', 'alpha_rate_rad_s', 'beta_rate_rad_s', 'p_alpha', 'p_beta',
+            'hamiltonian_j', 'indicated_heading_rad', 'heading_error_rad', 'published_heading_rad',
+            'indicated_rate_of_turn_rad_s', 'status')}
+        model = self.scenario.model
+        gyro = self.scenario.gyro
+        nu = self.scenario.earth.schuler_frequency_rad_s
+        variance = block.heading_variance_rad2
+        for i, seq in enumerate(c['sequence']):
+            ns = stamp_ns(self.epoch_ns, seq, self.rate_hz)
+            stamp = to_time(ns)
+            heading = Heading()
+            heading.header.stamp = stamp
+            heading.header.frame_id = self.frame_id
+            heading.heading = c['published_heading_rad'][i]
+            heading.variance = variance
+            heading.rate_of_turn = c['indicated_rate_of_turn_rad_s'][i]
+            heading.status = c['status'][i]
+            yield topics.HEADING, heading, ns
+
+            yield topics.IMU, self._imu(stamp, c, i, variance), ns
+
+            state = GyroState()
+            state.header.stamp = stamp
+            state.header.frame_id = self.frame_id
+            state.sequence = seq
+            state.model = model
+            state.true_heading = c['true_heading_rad'][i]
+            state.indicated_heading = c['indicated_heading_rad'][i]
+            state.heading_error = c['heading_error_rad'][i]
+            state.speed_deviation = c['speed_deviation_rad'][i]
+            state.alpha = c['alpha_rad'][i]
+            state.beta = c['beta_rad'][i]
+            state.gamma = c['gamma_rad'][i]
+            state.alpha1 = c['alpha1_mps'][i]
+            state.delta1 = c['delta1_mps'][i]
+            state.eastward_speed = c['eastward_speed_mps'][i]
+            state.omega = c['omega_rad_s'][i]
+            state.schuler_frequency = nu
+            state.damping_b1 = gyro.damping.b1_per_s
+            state.damping_b2 = gyro.damping.b2_per_s
+            state.alpha_rate = c['alpha_rate_rad_s'][i]
+            state.beta_rate = c['beta_rate_rad_s'][i]
+            state.p_alpha = c['p_alpha'][i]
+            state.p_beta = c['p_beta'][i]
+            state.hamiltonian = c['hamiltonian_j'][i]
+            yield topics.STATE, state, ns
+
+            ship = ShipMotion()
+            ship.header.stamp = stamp
+            ship.header.frame_id = EARTH_FRAME
+            ship.sequence = seq
+            ship.latitude = c['latitude_rad'][i]
+            ship.longitude = c['longitude_rad'][i]
+            ship.heading = c['true_heading_rad'][i]
+            ship.speed = c['speed_mps'][i]
+            ship.v_north = c['v_north_mps'][i]
+            ship.v_east = c['v_east_mps'][i]
+            ship.rate_of_turn = c['rate_of_turn_rad_s'][i]
+            ship.acceleration = c['acceleration_mps2'][i]
+            ship.segment_index = block.segment_index
+            ship.segment_kind = block.segment_kind
+            ship.segment_time = c['segment_time_s'][i]
+            yield topics.MOTION, ship, ns
+
+            if self._nmea is not None and self._nmea.due(ns - self.epoch_ns):
+                for sentence in heading_sentences(c['published_heading_rad'][i],
+                                                  c['indicated_rate_of_turn_rad_s'][i], self._talker_id,
+                                                  valid=c['status'][i] != UNSTABLE):
+                    yield topics.NMEA, String(data=sentence), ns
+
+    def _imu(self, stamp: Time, c: dict, i: int, variance: float) -> Imu:
+        imu = Imu()
+        imu.header.stamp = stamp
+        imu.header.frame_id = self.frame_id
+        x, y, z, w = quaternion_enu(c['published_heading_rad'][i], c['beta_rad'][i], c['gamma_rad'][i])
+        imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = x, y, z, w
+        # The tilts carry no noise: their variance is the simulation's own precision.
+        imu.orientation_covariance[0] = VARIANCE_FLOOR_RAD2
+        imu.orientation_covariance[4] = VARIANCE_FLOOR_RAD2
+        imu.orientation_covariance[8] = variance
+        # The ship is level in this simulator: its angular velocity is the turn rate about
+        # the up axis (ENU z, counter-clockwise positive, so minus the rate of turn).
+        imu.angular_velocity.z = -c['indicated_rate_of_turn_rad_s'][i]
+        imu.angular_velocity_covariance[0] = VARIANCE_FLOOR_RAD2
+        imu.angular_velocity_covariance[4] = VARIANCE_FLOOR_RAD2
+        imu.angular_velocity_covariance[8] = VARIANCE_FLOOR_RAD2
+        imu.linear_acceleration_covariance[0] = -1.0  # not produced (REP-145)
+        return imu

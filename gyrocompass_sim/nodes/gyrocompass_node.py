@@ -1,0 +1,166 @@
+"""``gyrocompass_node``: the simulated gyrocompass, publishing heading, imu, state and ship motion.
+
+Parameters (see gyrocompass_sim.params) -> a validated Scenario -> the Simulator ->
+MessageFactory -> publishers. Stamps are simulation time: the epoch plus k / rate.
+With real_time_factor 1 samples go out on the wall clock; with 0 as fast as the
+subscribers take them (the node waits for reliable subscribers to acknowledge).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock
+
+from gyrocompass_sim import params, topics
+from gyrocompass_sim.messages import MessageFactory, to_time
+from gyrocompass_sim.nodes.qos import PACING_SAMPLES, topic_qos
+from gyrocompass_sim.nodes.ros_parameters import declare_and_read
+from gyrocompass_sim.nmea import UdpSender
+from gyrocompass_sim.scenario import Scenario, scenario_from_parameters
+from gyrocompass_sim.simulator import SimulationDiverged, Simulator
+
+NODE_NAME = 'gyrocompass_node'
+RUNTIME_PARAMETERS = ('real_time_factor',)  # the rest define the run and are read-only
+
+
+class GyrocompassNode(Node):
+    """Publishes the simulation on /gyrocompass/* and /ship/motion, and /clock when needed."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        specs = [p if p.name not in RUNTIME_PARAMETERS else params.ParamSpec(**{**p.__dict__, 'read_only': False})
+                 for p in params.PARAMETERS]
+        self._values = declare_and_read(self, specs)
+        self.scenario: Scenario = scenario_from_parameters(self._values)
+        self.real_time_factor = self.scenario.real_time_factor
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        s = self.scenario
+        if s.epoch_s < 0.0:
+            self.epoch_ns = time.time_ns()
+        else:
+            self.epoch_ns = round(s.epoch_s * 1e9)
+        # Simulation time follows the wall clock only when it starts now and runs at 1x.
+        self.publish_clock = not (s.epoch_s < 0.0 and s.real_time_factor == 1.0)
+        self.reliable = s.qos == 'reliable'
+        qos = topic_qos(s.qos)
+        msg_types = {topics.HEADING: 'gyrocompass_msgs.msg.Heading', topics.IMU: 'sensor_msgs.msg.Imu',
+                     topics.STATE: 'gyrocompass_msgs.msg.GyroState', topics.MOTION: 'gyrocompass_msgs.msg.ShipMotion',
+                     topics.NMEA: 'std_msgs.msg.String'}
+        self.pubs = {name: self.create_publisher(_import(t), name, qos) for name, t in msg_types.items()}
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topic_qos('reliable')) \
+            if self.publish_clock else None
+        self.udp = UdpSender(s.nmea.udp_host, s.nmea.udp_port) if s.nmea.udp_host and s.nmea.rate_hz > 0 else None
+        self.simulator = Simulator(s)
+        self.factory = MessageFactory(s, self.epoch_ns)
+        self.published = {name: 0 for name in self.pubs}
+        self.get_logger().info(
+            f'model {s.model}, {s.publish_rate_hz:g} Hz, real_time_factor {s.real_time_factor:g}, '
+            f'duration {s.duration_s:g} s, {len(s.segments)} manoeuvre segment(s), config {s.config_hash()[:12]}')
+
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        values = dict(self._values)
+        for p in changes:
+            if p.name not in RUNTIME_PARAMETERS:
+                return SetParametersResult(successful=False, reason=f'{p.name} is read-only while the node runs')
+            values[p.name] = p.value
+        try:
+            scenario = scenario_from_parameters(values)
+        except params.ConfigError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        self._values = values
+        self.real_time_factor = scenario.real_time_factor
+        return SetParametersResult(successful=True)
+
+    def run(self, executor) -> None:
+        """Publish sample after sample until the end of the run or shutdown.
+
+        The executor is spun while waiting for a sample's time, so parameter services
+        are answered between samples without a second thread.
+        """
+        wall0 = time.monotonic()
+        sim_t0 = 0.0
+        rtf = self.real_time_factor
+        since_ack = 0
+        for block in self.simulator:
+            for topic, msg, ns in self.factory.messages(block):
+                if not self.context.ok():
+                    return
+                if topic == topics.HEADING:  # the first message of a sample
+                    t = (ns - self.epoch_ns) * 1e-9
+                    if self.real_time_factor != rtf:  # re-anchor the pacing at a runtime change
+                        rtf, wall0, sim_t0 = self.real_time_factor, time.monotonic(), t
+                    if rtf > 0.0:
+                        deadline = wall0 + (t - sim_t0) / rtf
+                        while (delay := deadline - time.monotonic()) > 0.0:
+                            executor.spin_once(timeout_sec=delay)
+                    elif since_ack >= PACING_SAMPLES:
+                        executor.spin_once(timeout_sec=0.0)
+                        self._wait_for_subscribers()
+                        since_ack = 0
+                    since_ack += 1
+                try:
+                    if topic == topics.HEADING and self.clock_pub is not None:
+                        self.clock_pub.publish(Clock(clock=to_time(ns)))
+                    self.pubs[topic].publish(msg)
+                except RCLError:
+                    if not self.context.ok():  # shut down by a signal between check and publish
+                        return
+                    raise
+                self.published[topic] += 1
+                if topic == topics.NMEA and self.udp is not None:
+                    self.udp.send(msg.data)
+        self._wait_for_subscribers()
+
+    def _wait_for_subscribers(self) -> None:
+        if self.reliable:
+            for pub in self.pubs.values():
+                pub.wait_for_all_acked(Duration(seconds=5))
+
+    def destroy_node(self):
+        if self.udp is not None:
+            self.udp.close()
+        super().destroy_node()
+
+
+def _import(dotted: str):
+    module, name = dotted.rsplit('.', 1)
+    return getattr(__import__(module, fromlist=[name]), name)
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run gyrocompass_sim gyrocompass_node``."""
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    status = 0
+    try:
+        node = GyrocompassNode()
+        executor.add_node(node)
+        node.run(executor)
+    except params.ConfigError as err:
+        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
+        status = 2
+    except SimulationDiverged as err:
+        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
+        status = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

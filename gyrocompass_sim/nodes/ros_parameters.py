@@ -1,0 +1,61 @@
+"""Declaring the parameter table on a node, with descriptors, and reading it back validated."""
+
+from __future__ import annotations
+
+import math
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+from gyrocompass_sim import params
+
+# Parameters every rclpy node has; they are not ours to validate.
+ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def descriptor(spec: params.ParamSpec) -> ParameterDescriptor:
+    """A ParameterDescriptor carrying the spec's description, unit and range."""
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    d = ParameterDescriptor(description=spec.description + unit, additional_constraints=spec.allowed(),
+                            read_only=spec.read_only, dynamic_typing=True)
+    if spec.kind == params.DOUBLE and math.isfinite(spec.min_value) and math.isfinite(spec.max_value):
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.min_value),
+                                                     to_value=float(spec.max_value), step=0.0)]
+    elif spec.kind == params.INTEGER:
+        d.integer_range = [IntegerRange(from_value=int(spec.min_value), to_value=int(spec.max_value), step=1)]
+    return d
+
+
+def declare_and_read(node: Node, specs) -> dict:
+    """Declare every spec on ``node`` and return the values set (overrides and defaults).
+
+    Types are dynamic so that ``latitude_deg: 60`` in a YAML file is as good as 60.0;
+    ParamSpec.check does the typing. Raises params.ParameterError (one line) for a
+    value rclpy refuses, and for an override that names no parameter of ours.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})
+    values = {}
+    for spec in specs:
+        default = spec.default if not isinstance(spec.default, list) or spec.default else None
+        try:
+            value = node.declare_parameter(spec.name, default, descriptor(spec)).value
+        except (InvalidParameterValueException, InvalidParameterTypeException) as err:
+            raw = overrides[spec.name].value if spec.name in overrides else spec.default
+            spec.check(_plain(raw))  # raises our one-line message
+            raise params.ParameterError(spec.name, _plain(raw), str(err).splitlines()[0]) from None
+        values[spec.name] = spec.default if value is None else _plain(value)
+    known = {s.name for s in specs}
+    for name in overrides:
+        if name not in known and name not in ROS_OWN_PARAMETERS:
+            raise params.ParameterError(name, _plain(overrides[name].value), 'unknown parameter')
+    return values
+
+
+def _plain(value):
+    """rclpy hands arrays back as array.array or lists; make them plain lists."""
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    return value
