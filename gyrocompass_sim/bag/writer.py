@@ -126,12 +126,19 @@ class BagWriter:
         (0: never).
     :param flush_interval_ns: end the chunk in progress once it spans this much log time.
     :param chunk_size: end the chunk in progress once it holds this many uncompressed bytes.
+    :param compression: chunk compression, ``zstd`` (rosbag2's choice for MCAP), ``lz4`` or
+        ``none``.
+    :param metadata_records: further MCAP metadata records (name -> map) written at the start
+        of every file, as they are (salvage uses it to keep the records of the original).
+    :param name: the stem of the file names (``<name>_0.mcap``); default: the directory's name.
     """
 
     def __init__(self, bag_dir: Path | str, *, config: Mapping[str, object] | None = None,
                  split_max_bytes: int = 0, split_max_duration_ns: int = 0,
                  flush_interval_ns: int = 1_000_000_000, chunk_size: int = 1 << 20,
-                 compression: str = 'zstd') -> None:
+                 compression: str = 'zstd',
+                 metadata_records: Mapping[str, Mapping[str, str]] | None = None,
+                 name: str | None = None) -> None:
         if split_max_bytes < 0 or split_max_duration_ns < 0:
             raise ValueError('split limits must be >= 0 (0 means no split)')
         if flush_interval_ns <= 0 or chunk_size <= 0:
@@ -140,7 +147,15 @@ class BagWriter:
         if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
             raise BagExistsError(f'{self.bag_dir} already exists and is not an empty directory')
         self.bag_dir.mkdir(parents=True, exist_ok=True)
-        self._config = encode_config(config) if config is not None else None
+        self._name = name if name is not None else self.bag_dir.name
+        self._records: dict[str, dict[str, str]] = {}
+        if config is not None:
+            self._records[CONFIG_RECORD_NAME] = encode_config(config)
+        for record_name, record in (metadata_records or {}).items():
+            if record_name == ROSBAG2_RECORD_NAME or (record_name == CONFIG_RECORD_NAME
+                                                      and config is not None):
+                raise ValueError(f'metadata record {record_name!r} is written by the writer')
+            self._records[record_name] = {str(k): str(v) for k, v in record.items()}
         self._split_max_bytes = split_max_bytes
         self._split_max_duration_ns = split_max_duration_ns
         self._flush_interval_ns = flush_interval_ns
@@ -221,6 +236,11 @@ class BagWriter:
         self._check_open()
         self._end_chunk()
 
+    def split(self) -> None:
+        """Start the next file now (unless the current one holds no message yet)."""
+        self._check_open()
+        self._split_for(0)
+
     def flush_if_due(self, now_ns: int) -> bool:
         """End the chunk in progress if its first message is a flush interval older than now.
 
@@ -290,10 +310,10 @@ class BagWriter:
 
     def _open_file(self) -> None:
         index = len(self._finished)
-        path = self.bag_dir / f'{self.bag_dir.name}_{index}.mcap'
+        path = self.bag_dir / f'{self._name}_{index}.mcap'
         file = _File(path, self._chunk_size, self._compression)
-        if self._config is not None:
-            file.mcap.add_metadata(CONFIG_RECORD_NAME, self._config)
+        for name, record in self._records.items():
+            file.mcap.add_metadata(name, record)
         for topic in self._topics.values():
             self._register(file, topic)
         self._file = file

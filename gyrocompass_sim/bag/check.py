@@ -1,0 +1,274 @@
+"""Structure checks of a bag: complete, decodable with its own schemas, and self-consistent.
+
+A check is a function ``(bag: BagReader) -> list[str]`` that returns human-readable
+differences (an empty list when everything holds). It raises a
+:class:`~gyrocompass_sim.bag.errors.BagError` only when the bag cannot be read at all (a
+truncated file, a corrupt chunk, ...): that is bad input, not a difference.
+
+:func:`structure_differences` is part (a) of ``gyrocompass check``; the reproduction and
+stability checks plug in beside it with the same signature (see
+:mod:`gyrocompass_sim.commands.check`).
+"""
+
+from __future__ import annotations
+
+import collections
+from typing import Any, Callable, Iterable, Sequence
+
+from gyrocompass_sim.bag import metadata as metadata_mod
+from gyrocompass_sim.bag import qos as qos_mod
+from gyrocompass_sim.bag.mcapfile import McapFile
+from gyrocompass_sim.bag.metadata import BagMetadata
+from gyrocompass_sim.bag.reader import BagReader
+from gyrocompass_sim.bag.writer import ROSBAG2_RECORD_NAME
+
+BagCheck = Callable[[BagReader], list[str]]
+
+# Trailing bytes a CDR serializer may leave after the last field (alignment to 4).
+_MAX_TRAILING_PADDING_BYTES = 3
+# Decode failures listed per topic before the rest are only counted.
+_MAX_LISTED_PER_TOPIC = 5
+
+
+class EmbeddedDecoder:
+    """Decodes CDR messages with a ``ros2msg`` schema text alone (mcap_ros2's parser).
+
+    Independent of the installed ROS types: it reads only what the bag holds. It returns the
+    number of bytes the definition accounts for, so that a message longer than its schema
+    says (a wrong schema) is caught too.
+    """
+
+    def __init__(self, schema_name: str, schema_text: str) -> None:
+        from mcap_ros2._dynamic import TimeDefinition, _for_each_msgdef, _read_complex_type
+
+        self._read_complex_type = _read_complex_type
+        self._msgdefs: dict[str, Any] = {
+            'builtin_interfaces/Time': TimeDefinition,
+            'builtin_interfaces/Duration': TimeDefinition,
+        }
+
+        def add(name: str, short_name: str, msgdef: Any) -> None:
+            self._msgdefs[name] = msgdef
+            self._msgdefs[short_name] = msgdef
+
+        _for_each_msgdef(schema_name, schema_text, add)
+        if schema_name not in self._msgdefs:
+            raise ValueError(f'the schema text does not define {schema_name}')
+        self._root = self._msgdefs[schema_name]
+        self._classes: dict[str, type] = {}
+
+    def decode(self, data: bytes) -> tuple[Any, int]:
+        """(decoded message, bytes consumed including the 4-byte encapsulation header)."""
+        from mcap_ros2._cdr import CdrReader
+
+        reader = CdrReader(data)
+        message = self._read_complex_type(self._root, self._msgdefs, reader, self._classes)
+        return message, reader.decoded_bytes()
+
+
+def _limited(problems: dict[str, list[str]], counts: dict[str, int]) -> list[str]:
+    out = []
+    for topic, listed in problems.items():
+        out.extend(listed)
+        if counts[topic] > len(listed):
+            out.append(f'{topic}: ... and {counts[topic] - len(listed)} more messages '
+                       'that do not decode')
+    return out
+
+
+def _file_differences(file: McapFile, meta: BagMetadata, where_meta: str) -> list[str]:
+    """Check one file: messages decode, counts match statistics, metadata, channels."""
+    diffs: list[str] = []
+    name = file.path.name
+    summary = file.summary
+    decoders: dict[int, EmbeddedDecoder | None] = {}
+    for schema in summary.schemas.values():
+        try:
+            decoders[schema.id] = EmbeddedDecoder(schema.name, schema.data.decode('utf-8'))
+        except Exception as exc:  # noqa: BLE001 - any parser failure is a difference
+            decoders[schema.id] = None
+            diffs.append(f'{name}: schema {schema.name} does not parse: '
+                         f'{type(exc).__name__}: {exc}'.splitlines()[0])
+
+    counts: collections.Counter[int] = collections.Counter()
+    first_ns, last_ns = None, None
+    bad: dict[str, list[str]] = collections.defaultdict(list)
+    bad_counts: collections.Counter[str] = collections.Counter()
+    for channel, message in file.iter_messages():
+        counts[channel.id] += 1
+        if first_ns is None or message.log_time < first_ns:
+            first_ns = message.log_time
+        if last_ns is None or message.log_time > last_ns:
+            last_ns = message.log_time
+        decoder = decoders.get(channel.schema_id)
+        if decoder is None:
+            continue
+        problem = None
+        try:
+            _, consumed = decoder.decode(message.data)
+            trailing = len(message.data) - consumed
+            if not 0 <= trailing <= _MAX_TRAILING_PADDING_BYTES:
+                problem = (f'{len(message.data)} bytes, but its schema accounts for '
+                           f'{consumed}')
+        except Exception as exc:  # noqa: BLE001 - any decoder failure is a difference
+            problem = f'{type(exc).__name__}: {exc}'.splitlines()[0]
+        if problem is not None:
+            bad_counts[channel.topic] += 1
+            if len(bad[channel.topic]) < _MAX_LISTED_PER_TOPIC:
+                bad[channel.topic].append(
+                    f'{name}: {channel.topic}: message at log time {message.log_time} ns does '
+                    f'not decode with schema {summary.schemas[channel.schema_id].name}: '
+                    f'{problem}')
+    diffs.extend(_limited(bad, bad_counts))
+
+    total = sum(counts.values())
+    stats = summary.statistics
+    if stats is None:
+        diffs.append(f'{name}: no statistics record in the summary')
+    else:
+        if stats.message_count != total:
+            diffs.append(f'{name}: statistics count {stats.message_count} messages, '
+                         f'the file holds {total}')
+        for channel in summary.channels.values():
+            if stats.channel_message_counts.get(channel.id, 0) != counts[channel.id]:
+                diffs.append(f'{name}: {channel.topic}: statistics count '
+                             f'{stats.channel_message_counts.get(channel.id, 0)} messages, '
+                             f'the file holds {counts[channel.id]}')
+        if total and (stats.message_start_time, stats.message_end_time) != (first_ns, last_ns):
+            diffs.append(f'{name}: statistics give the time range '
+                         f'[{stats.message_start_time}, {stats.message_end_time}] ns, the '
+                         f'messages span [{first_ns}, {last_ns}] ns')
+        if stats.chunk_count != len(summary.chunk_indexes):
+            diffs.append(f'{name}: statistics count {stats.chunk_count} chunks, the summary '
+                         f'indexes {len(summary.chunk_indexes)}')
+        if stats.channel_count != len(summary.channels) or \
+                stats.schema_count != len(summary.schemas):
+            diffs.append(f'{name}: statistics count {stats.channel_count} channels and '
+                         f'{stats.schema_count} schemas, the summary holds '
+                         f'{len(summary.channels)} and {len(summary.schemas)}')
+
+    entry = next((f for f in meta.files if f.path == name), None)
+    if entry is None:
+        diffs.append(f'{where_meta} has no files entry for {name}')
+    else:
+        if entry.message_count != total:
+            diffs.append(f'{where_meta}: {name} has message_count {entry.message_count}, '
+                         f'the file holds {total}')
+        if total and (entry.starting_time_ns, entry.duration_ns) != (first_ns,
+                                                                      last_ns - first_ns):
+            diffs.append(f'{where_meta}: {name} starts at {entry.starting_time_ns} ns and lasts '
+                         f'{entry.duration_ns} ns, its messages start at {first_ns} ns and '
+                         f'last {last_ns - first_ns} ns')
+
+    for channel in summary.channels.values():
+        topic = meta.topic(channel.topic)
+        if topic is None:
+            diffs.append(f'{name}: channel {channel.topic} is not among the topics of '
+                         f'{where_meta}')
+            continue
+        schema = summary.schemas[channel.schema_id]
+        if schema.name != topic.type:
+            diffs.append(f'{name}: {channel.topic} has schema {schema.name}, {where_meta} '
+                         f'says {topic.type}')
+        if channel.message_encoding != topic.serialization_format:
+            diffs.append(f'{name}: {channel.topic} is encoded {channel.message_encoding}, '
+                         f'{where_meta} says {topic.serialization_format}')
+        try:
+            channel_qos = qos_mod.parse_profiles(channel.metadata.get('offered_qos_profiles'))
+        except ValueError as exc:
+            diffs.append(f'{name}: {channel.topic}: offered_qos_profiles: {exc}')
+        else:
+            if 'offered_qos_profiles' not in channel.metadata:
+                diffs.append(f'{name}: {channel.topic} has no offered_qos_profiles metadata')
+            elif channel_qos != topic.offered_qos_profiles:
+                diffs.append(f'{name}: {channel.topic}: the channel offers QoS {channel_qos}, '
+                             f'{where_meta} says {topic.offered_qos_profiles} (readers that '
+                             'match them would read no message)')
+        channel_hash = channel.metadata.get('topic_type_hash')
+        if channel_hash is None:
+            diffs.append(f'{name}: {channel.topic} has no topic_type_hash metadata')
+        elif channel_hash != topic.type_description_hash:
+            diffs.append(f'{name}: {channel.topic} has type hash {channel_hash}, {where_meta} '
+                         f'says {topic.type_description_hash}')
+    return diffs
+
+
+def _bag_differences(bag: BagReader, where_meta: str) -> list[str]:
+    """Totals of metadata.yaml against its files, and against the rosbag2 records."""
+    diffs: list[str] = []
+    meta = bag.metadata
+    per_topic: collections.Counter[str] = collections.Counter()
+    for file in bag.files:
+        stats = file.summary.statistics
+        if stats is None:
+            continue
+        for channel in file.summary.channels.values():
+            per_topic[channel.topic] += stats.channel_message_counts.get(channel.id, 0)
+    for topic in meta.topics:
+        if topic.message_count != per_topic[topic.name]:
+            diffs.append(f'{where_meta}: {topic.name} has message_count {topic.message_count}, '
+                         f'the files hold {per_topic[topic.name]}')
+    if meta.message_count != sum(per_topic.values()):
+        diffs.append(f'{where_meta}: message_count {meta.message_count}, the files hold '
+                     f'{sum(per_topic.values())}')
+    if [f.path for f in meta.files] != [p for p in meta.relative_file_paths]:
+        diffs.append(f'{where_meta}: files {[f.path for f in meta.files]} differ from '
+                     f'relative_file_paths {list(meta.relative_file_paths)}')
+    start, duration, _ = metadata_mod.summarize_files(meta.files)
+    if meta.message_count and (meta.starting_time_ns, meta.duration_ns) != (start, duration):
+        diffs.append(f'{where_meta}: the bag starts at {meta.starting_time_ns} ns and lasts '
+                     f'{meta.duration_ns} ns, its files start at {start} ns and last '
+                     f'{duration} ns')
+    if meta.version != metadata_mod.ROSBAG2_VERSION:
+        diffs.append(f'{where_meta}: version {meta.version}, not '
+                     f'{metadata_mod.ROSBAG2_VERSION} (Jazzy)')
+    for file in bag.files:
+        record = file.metadata_records().get(ROSBAG2_RECORD_NAME)
+        if record is None or 'serialized_metadata' not in record:
+            diffs.append(f'{file.path.name}: no rosbag2 metadata record with '
+                         'serialized_metadata')
+            continue
+        embedded = metadata_mod.loads(record['serialized_metadata'],
+                                      f'{file.path.name} (rosbag2 record)')
+        entry = next((f for f in embedded.files if f.path == file.path.name), None)
+        if entry is None or entry != next((f for f in meta.files if f.path == file.path.name),
+                                          None):
+            diffs.append(f'{file.path.name}: its rosbag2 record describes it as {entry}, '
+                         f'{where_meta} differs')
+        embedded_topics = {t.name: t for t in embedded.topics}
+        for topic in meta.topics:
+            other = embedded_topics.get(topic.name)
+            if other is not None and (other.type, other.offered_qos_profiles,
+                                      other.type_description_hash) != (
+                    topic.type, topic.offered_qos_profiles, topic.type_description_hash):
+                diffs.append(f'{file.path.name}: its rosbag2 record describes {topic.name} '
+                             f'otherwise than {where_meta}')
+    return diffs
+
+
+def structure_differences(bag: BagReader) -> list[str]:
+    """Part (a) of ``gyrocompass check``: every difference in the bag's structure."""
+    where_meta = str(bag.metadata_path) if bag.metadata_path else \
+        f'{bag.path.name} (its own description)'
+    diffs: list[str] = []
+    for file in bag.files:
+        diffs.extend(_file_differences(file, bag.metadata, where_meta))
+    diffs.extend(_bag_differences(bag, where_meta))
+    return diffs
+
+
+def run_checks(bag: BagReader, checks: Iterable[tuple[str, BagCheck]]) -> list[str]:
+    """Run named checks; each difference is prefixed with the check's name."""
+    out: list[str] = []
+    for name, check in checks:
+        out.extend(f'{name}: {difference}' for difference in check(bag))
+    return out
+
+
+def format_report(path: str, differences: Sequence[str], checked: Sequence[str]) -> str:
+    """The text ``gyrocompass check`` prints."""
+    if not differences:
+        return f'{path}: OK ({", ".join(checked)})'
+    lines = [f'{path}: {len(differences)} difference(s):']
+    lines.extend(f'  - {d}' for d in differences)
+    return '\n'.join(lines)
