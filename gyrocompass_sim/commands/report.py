@@ -1,0 +1,170 @@
+"""``gyrocompass report BAG [--json]``: the IMO A.424 / ISO 22090-1 checks on a recorded run.
+
+Reads ``/gyrocompass/state`` (GyroState: ``header.stamp``, ``sequence``, ``heading_error``,
+``speed_deviation``) and ``/ship/motion`` (ShipMotion: ``header.stamp``, ``latitude``,
+``heading``, ``speed``, ``segment_index``, ``segment_kind``) from an MCAP bag, and prints the
+rows of :func:`gyrocompass_sim.report.evaluate`. Time is the messages' ``header.stamp``
+(simulation time). The latitude is interpolated from the motion stream to the state's stamps;
+the manoeuvres are found on the motion stream's own stamps.
+
+Exit status: 0 if no check failed (checks that cannot be made are n/a, not failures),
+1 if any check failed, 2 on bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+STATE_TOPIC = '/gyrocompass/state'
+MOTION_TOPIC = '/ship/motion'
+_PROG = 'gyrocompass report'
+_NOTE = ('Errors are heading error - alpha*: the speed correction a real compass applies '
+         '(IMO A.424 4.2.3).\n'
+         'Limits: IMO A.424(XI) 4.1-4.2 and ISO 22090-1 3.10-3.11, sec(latitude) applied.\n'
+         'n/a: the run is too short for the check, or lacks the manoeuvre.')
+
+
+class BagInputError(Exception):
+    """Bad input: its text is the one line printed after ``gyrocompass report: error:``."""
+
+
+def register(subparsers) -> None:
+    """Add the ``report`` subcommand to the ``gyrocompass`` command line."""
+    parser = subparsers.add_parser(
+        'report', help='IMO A.424 / ISO 22090-1 checks on a recorded run',
+        description='Settling time, settle point error and RMS (ISO 22090-1, IMO A.424 4.1), and '
+                    'the errors after a 180 deg course change and after a speed change (IMO '
+                    'A.424 4.2.3), measured on a recorded run.',
+        epilog='Exit status: 0 = no check failed, 1 = a check failed, 2 = bad input.')
+    parser.add_argument('bag', metavar='BAG',
+                        help='a rosbag2 directory (metadata.yaml and *.mcap) or one .mcap file')
+    parser.add_argument('--json', action='store_true',
+                        help='print {"rows": [{"name", "value", "unit", "limit", "passed"}]}')
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the report of ``args.bag``; the exit status as in the module docstring."""
+    from gyrocompass_sim import report
+
+    try:
+        trace = read_trace(Path(args.bag))
+        rows = report.evaluate(trace)
+    except BagInputError as error:
+        print(f'{_PROG}: error: {error}', file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(report.to_json(rows), indent=2, allow_nan=False))
+    else:
+        print(report.format_table(rows))
+        print()
+        print(_NOTE)
+    return 1 if any(row.passed is False for row in rows) else 0
+
+
+def mcap_files(bag: Path) -> list[Path]:
+    """The MCAP files of a bag: the file itself, or those of a rosbag2 directory, in order."""
+    if bag.is_file():
+        return [bag]
+    if not bag.is_dir():
+        raise BagInputError(f'{bag}: no such file or directory')
+    metadata = bag / 'metadata.yaml'
+    if not metadata.is_file():
+        files = sorted(bag.glob('*.mcap'))
+    else:
+        info = _bag_information(metadata)
+        storage = info.get('storage_identifier', 'mcap')
+        if storage != 'mcap':
+            raise BagInputError(f'{bag}: storage {storage!r} is not supported, only mcap')
+        files = [bag / name for name in info.get('relative_file_paths') or []]
+        missing = [path for path in files if not path.is_file()]
+        if missing:
+            raise BagInputError(f'{missing[0]}: listed in {metadata} but missing')
+    if not files:
+        raise BagInputError(f'{bag}: no .mcap file in the directory')
+    return files
+
+
+def _bag_information(metadata: Path) -> dict:
+    import yaml
+
+    try:
+        document = yaml.safe_load(metadata.read_text(encoding='utf-8'))
+        info = document['rosbag2_bagfile_information']
+        if not isinstance(info, dict):
+            raise TypeError('not a mapping')
+    except (OSError, UnicodeError, yaml.YAMLError, KeyError, TypeError) as error:
+        raise BagInputError(f'{metadata}: not a rosbag2 metadata file '
+                            f'({type(error).__name__}: {_one_line(error)})') from None
+    return info
+
+
+def _one_line(error: BaseException) -> str:
+    return ' '.join(str(error).split())
+
+
+def read_messages(files: list[Path]) -> dict[str, list]:
+    """The decoded messages of STATE_TOPIC and MOTION_TOPIC, per topic, in file order."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    messages = {STATE_TOPIC: [], MOTION_TOPIC: []}
+    for path in files:
+        try:
+            with path.open('rb') as stream:
+                reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+                for _, channel, _, decoded in reader.iter_decoded_messages(
+                        topics=list(messages)):
+                    messages[channel.topic].append(decoded)
+        except Exception as error:  # noqa: BLE001 - any failure to read a file is bad input
+            raise BagInputError(f'{path}: cannot be read as ROS 2 MCAP '
+                                f'({type(error).__name__}: {_one_line(error)})') from None
+    return messages
+
+
+def _stamps_s(messages: list, topic: str):
+    import numpy as np
+
+    stamp_ns = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                         for m in messages], dtype=np.int64)
+    order = np.argsort(stamp_ns, kind='stable')
+    if np.any(np.diff(stamp_ns[order]) == 0):
+        raise BagInputError(f'{topic}: two messages have the same header.stamp '
+                            '(more than one run in the bag?)')
+    return stamp_ns[order] * 1e-9, order
+
+
+def read_trace(bag: Path):
+    """The :class:`gyrocompass_sim.report.CompassTrace` recorded in ``bag``."""
+    import numpy as np
+
+    from gyrocompass_sim import report
+
+    messages = read_messages(mcap_files(bag))
+    for topic, found in messages.items():
+        if not found:
+            raise BagInputError(f'{bag}: no messages on {topic}')
+    state = messages[STATE_TOPIC]
+    motion = messages[MOTION_TOPIC]
+    try:
+        t_s, order = _stamps_s(state, STATE_TOPIC)
+        state = [state[i] for i in order]
+        motion_t_s, order = _stamps_s(motion, MOTION_TOPIC)
+        motion = [motion[i] for i in order]
+        manoeuvres = report.find_manoeuvres(
+            motion_t_s, np.array([m.segment_index for m in motion]),
+            [m.segment_kind for m in motion], np.array([m.heading for m in motion]),
+            np.array([m.speed for m in motion]))
+        latitude_rad = np.interp(t_s, motion_t_s, np.array([m.latitude for m in motion]))
+        return report.CompassTrace(
+            t_s=t_s,
+            heading_error_rad=np.array([m.heading_error for m in state]),
+            speed_deviation_rad=np.array([m.speed_deviation for m in state]),
+            latitude_rad=latitude_rad, manoeuvres=manoeuvres,
+            # A recording that starts after switch-on cannot time the settling.
+            switch_on_s=None if state[0].sequence == 0 else float('nan'))
+    except (AttributeError, ValueError) as error:
+        raise BagInputError(f'{bag}: {_one_line(error)}') from None
