@@ -78,7 +78,8 @@ class Manoeuvre:
         kind: COURSE_CHANGE (one or more consecutive turn segments) or SPEED_CHANGE (one or
             more consecutive accelerate segments).
         start_s: time of the first sample in the manoeuvre, s.
-        end_s: time of the first sample after it (the last sample if the trace ends in it), s.
+        end_s: time of the first sample after it, s; inf if the trace ends during it (there is
+            then nothing after it to judge).
         heading_change_rad: signed change of true heading over it, rad, positive = starboard.
         speed_change_mps: change of speed over it, m/s.
     """
@@ -205,7 +206,8 @@ def find_manoeuvres(t_s: np.ndarray, segment_index: np.ndarray,
             before = max(first - 1, 0)
             after = min(last + 1, t_s.size - 1)
             unwrapped = np.unwrap(heading[before:after + 1])
-            found.append(Manoeuvre(kind=kind, start_s=float(t_s[first]), end_s=float(t_s[after]),
+            end_s = float(t_s[after]) if after > last else math.inf
+            found.append(Manoeuvre(kind=kind, start_s=float(t_s[first]), end_s=end_s,
                                    heading_change_rad=float(unwrapped[-1] - unwrapped[0]),
                                    speed_change_mps=float(speed[after] - speed[before])))
         first = last + 1

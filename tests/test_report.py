@@ -330,3 +330,15 @@ def test_table_and_json():
                                    'unit': 'deg', 'limit': 2.0, 'passed': False}
     assert document['rows'][5]['value'] is None and document['rows'][5]['passed'] is False
     assert document['rows'][6]['value'] is None and document['rows'][6]['passed'] is None
+
+
+def test_a_manoeuvre_still_going_at_the_end_of_the_trace_is_not_judged():
+    t, index, kinds, heading, speed = voyage_segments()
+    cut = 280  # the trace ends on the last sample of the 180 deg turn
+    (turn,) = report.find_manoeuvres(t[:cut], index[:cut], kinds[:cut], heading[:cut],
+                                     speed[:cut])
+    assert turn.start_s == 100.0 and turn.end_s == math.inf
+    assert turn.heading_change_rad == pytest.approx(math.pi, abs=1e-9)  # a 180 deg turn
+    trace = trace_of(t[:cut], np.full(cut, 9.0), manoeuvres=(turn,))
+    rows = rows_by_name(report.evaluate(trace))
+    assert rows['error_after_180_course_change'].passed is None

@@ -212,3 +212,34 @@ def test_two_runs_in_one_bag_are_refused(tmp_path, good_run, capsys):
     write_mcap(directory / 'b.mcap', short)  # no metadata.yaml: every *.mcap is read
     assert command.run(parse(['report', str(directory)])) == 2
     assert 'same header.stamp' in capsys.readouterr().err
+
+
+def test_reads_a_split_bag_written_by_the_project_bag_writer(tmp_path, good_run, capsys):
+    from gyrocompass_msgs.msg import GyroState, ShipMotion
+    from rclpy.serialization import serialize_message
+
+    from gyrocompass_sim.bag.writer import BagWriter
+
+    bag = tmp_path / 'recorded'
+    # Split every 4 h of log time: the report must read all the files of metadata.yaml.
+    with BagWriter(bag, split_max_duration_ns=4 * 3600 * 10**9) as writer:
+        writer.add_topic('/gyrocompass/state', 'gyrocompass_msgs/msg/GyroState')
+        writer.add_topic('/ship/motion', 'gyrocompass_msgs/msg/ShipMotion')
+        for i, t in enumerate(good_run['t']):
+            stamp_ns = int(round(t * 1e9))
+            state, motion = GyroState(), ShipMotion()
+            for message in (state, motion):
+                message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+                message.sequence = i
+            state.heading_error = float(good_run['heading_error'][i])
+            state.speed_deviation = float(good_run['alpha'][i])
+            motion.latitude = float(good_run['latitude'][i])
+            motion.heading = float(good_run['heading'][i])
+            motion.speed = float(good_run['speed'][i])
+            motion.segment_index = int(good_run['index'][i])
+            motion.segment_kind = str(good_run['kind'][i])
+            writer.write('/gyrocompass/state', serialize_message(state), stamp_ns)
+            writer.write('/ship/motion', serialize_message(motion), stamp_ns)
+    assert len(list(bag.glob('*.mcap'))) > 1
+    assert command.run(parse(['report', str(bag), '--json'])) == 0
+    assert json.loads(capsys.readouterr().out) == expected_rows(good_run)
