@@ -1,0 +1,72 @@
+"""``gyrocompass run CONFIG.yaml --out BAG [--duration S]``: the headless batch mode."""
+
+from __future__ import annotations
+
+import sys
+
+PROG = 'gyrocompass run'
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser('run', help='simulate a scenario straight into a bag, as fast as possible',
+                              description='Run the simulation of a parameter file headless and write '
+                              'what the nodes would publish into a rosbag2 (MCAP) directory.')
+    p.add_argument('config', metavar='CONFIG.yaml', help='the node parameter file of the scenario')
+    p.add_argument('--out', required=True, metavar='BAG', help='bag directory to create')
+    p.add_argument('--duration', type=float, metavar='S',
+                   help='simulated seconds (default: duration_s, else the end of the last manoeuvre)')
+    p.set_defaults(func=run)
+
+
+def _error(message: str) -> int:
+    print(f'{PROG}: error: {message}', file=sys.stderr)
+    return 2
+
+
+def run(args) -> int:
+    import math
+    from pathlib import Path
+
+    from gyrocompass_sim.bag.errors import BagError
+    from gyrocompass_sim.batch import resolve_epoch_ns, run_to_bag
+    from gyrocompass_sim.params import ConfigError
+    from gyrocompass_sim.scenario import load_scenario
+    from gyrocompass_sim.simulator import SimulationDiverged
+
+    overrides = {}
+    if args.duration is not None:
+        if not math.isfinite(args.duration) or args.duration <= 0.0:
+            return _error(f'--duration {args.duration}: must be a finite number of seconds > 0')
+        overrides['duration_s'] = args.duration
+    try:
+        scenario = load_scenario(args.config, overrides)
+    except ConfigError as err:
+        return _error(str(err))
+    if not math.isfinite(scenario.end_time_s):
+        return _error(f'{args.config} runs until stopped (duration_s 0, no manoeuvres): give --duration')
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        return _error(f'{out} already exists; choose a new bag directory')
+    total = math.floor(scenario.end_time_s * scenario.publish_rate_hz + 1e-9) + 1
+    bar = _progress_bar(total)
+    try:
+        result = run_to_bag(scenario, out, resolve_epoch_ns(scenario), bar.update if bar else None)
+    except SimulationDiverged as err:
+        return _error(f'{err} (the bag holds the run up to there)')
+    except (BagError, OSError) as err:
+        return _error(f'cannot write {out}: {err}')
+    finally:
+        if bar:
+            bar.close()
+    print(f'{out}: {result.message_count} messages, {result.sample_count} samples, '
+          f'{result.simulated_s:.0f} s simulated in {result.wall_s:.1f} s '
+          f'({result.simulated_s / max(result.wall_s, 1e-9):.0f}x real time)')
+    return 0
+
+
+def _progress_bar(total: int):
+    """A tqdm bar on a terminal; nothing when stderr is a pipe or a file."""
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, unit='sample', unit_scale=True, desc='simulating', file=sys.stderr)
