@@ -1,0 +1,388 @@
+"""The period of the slow motion of Bashirov's gyrocompass, three ways (Bashirov 1983, sec. 5).
+
+- by quadrature, (5.1) with (5.2)-(5.4): :func:`slow_period_quadrature`;
+- in closed form, the pendulum formula (5.19)-(5.20): :func:`slow_period_closed_form`;
+- numerically, from a simulated trace: :func:`slow_period_from_trace`;
+
+plus the equilibria n+ and n- (5.4), the kind of motion (oscillation, separatrix or
+rotation: a against k1, Figs. 4-6) and :func:`slow_motion_summary`, which gathers them
+for the stability report. Angles phi1, n are Bashirov's (phi1 positive west); the
+summary takes the azimuth positive east, as the simulator does.
+
+Time: (4.11) and (5.1) are written in the OCR as C t / p_gamma and 2 p_gamma / C; the
+averaged equations (4.9)-(4.10) are in tau = t p_gamma / C (2.10), so the period in
+seconds is T = (2 C / p_gamma) int_{n1}^{n2} dn / sqrt(Phi(n)), which is what is
+computed here (and what the simulated trace confirms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import integrate as sp_integrate
+from scipy import optimize, special
+
+from .bashirov import EARTH, BashirovParameters, BashirovSystem, Earth, bashirov_system
+from .bashirov_averaged import (first_integral, nutation_frequency, nutation_invariant,
+                                nutation_term_h1, slow_frequency_omega1)
+
+_HALF_PI = 0.5 * math.pi
+
+
+def _a0(n, system: BashirovSystem, invariant):
+    """a0 = a - h1(n), Bashirov (1983) eq. (5.3)."""
+    return system.a - nutation_term_h1(n, invariant, system)
+
+
+def equilibria(system: BashirovSystem, invariant: float = 0.0) -> tuple[float, float]:
+    """(n+, n-), rad: Bashirov (1983) eq. (5.4), tan n+ = k2 / (a0 + k1),
+    tan n- = k2 / (a0 - k1) (principal values), a0 = a - h1(n) taken at each root.
+
+    (alpha = 0, beta = n+) is the stable equilibrium; (alpha = pi, beta = n-) a saddle
+    when a0 > k1 (the separatrix of Fig. 6) and a centre when a0 < k1 (Fig. 5).
+    """
+    k1, k2 = system.k1, system.k2
+    n_plus = math.atan(k2 / (system.a + k1))
+    n_minus = math.atan(k2 / (system.a - k1)) if system.a != k1 else math.copysign(_HALF_PI, k2)
+    for _ in range(3):   # h1(n) varies with n only through B(n): a fixed point, converged at once
+        n_plus = math.atan(k2 / (float(_a0(n_plus, system, invariant)) + k1))
+        d = float(_a0(n_minus, system, invariant)) - k1
+        n_minus = math.atan(k2 / d) if d != 0.0 else math.copysign(_HALF_PI, k2)
+    return n_plus, n_minus
+
+
+def phi_function(n, h2, system: BashirovSystem, invariant: float = 0.0):
+    """Phi(n) of Bashirov (1983) eq. (5.2) with (5.3)-(5.4), dimensionless:
+
+      Phi = rho0^2 [h2' - cos(n - n+)] [cos(n - n-) - h2''] / cos^2 n
+
+    with rho0^2 = R+ R-, R+- = sqrt((a0 +- k1)^2 + k2^2), h2' = h2 / R+, h2'' = h2 / R-.
+    R- carries the sign of a0 - k1, which keeps (5.2) exact for a0 < k1 too (with the
+    principal n- of (5.4)). Phi = (dn/dtau)^2 = k1^2 sin^2(phi1) on the orbit, i.e. the
+    radicand of (4.11) divided by cos^2 n.
+    """
+    n = np.asarray(n, dtype=np.float64)
+    k1, k2 = system.k1, system.k2
+    a0 = _a0(n, system, invariant)
+    r_plus = np.hypot(a0 + k1, k2)
+    r_minus = np.sign(a0 - k1) * np.hypot(a0 - k1, k2)
+    n_plus = np.arctan(k2 / (a0 + k1))
+    n_minus = np.arctan(k2 / (a0 - k1))
+    c = np.cos(n)
+    return (r_plus * r_minus * (h2 / r_plus - np.cos(n - n_plus))
+            * (np.cos(n - n_minus) - h2 / r_minus) / (c * c))
+
+
+def _branch_functions(system, invariant, h2):
+    """g0(n) = E(0, n) - h2 and g_pi(n) = E(pi, n) - h2, E the left side of (4.8):
+    Phi >= 0 exactly where g_pi <= 0 <= g0."""
+    k1, k2 = system.k1, system.k2
+
+    def g0(n):
+        return float((_a0(n, system, invariant) + k1) * math.cos(n) + k2 * math.sin(n) - h2)
+
+    def gpi(n):
+        return float((_a0(n, system, invariant) - k1) * math.cos(n) + k2 * math.sin(n) - h2)
+
+    return g0, gpi
+
+
+def _roots_on_half_circle(amp_cos, amp_sin, level):
+    """Roots in (-pi/2, pi/2) of amp_cos cos n + amp_sin sin n = level."""
+    r = math.hypot(amp_cos, amp_sin)
+    if r == 0.0 or abs(level) > r:
+        return []
+    nu = math.atan2(amp_sin, amp_cos)
+    d = math.acos(max(-1.0, min(1.0, level / r)))
+    out = []
+    for x in (nu + d, nu - d):
+        x = (x + math.pi) % (2.0 * math.pi) - math.pi
+        if -_HALF_PI < x < _HALF_PI:
+            out.append(x)
+    return out
+
+
+def _polish(g, x, scale):
+    """Refine a root of g near x (brentq on a bracket grown from x)."""
+    gx = g(x)
+    if gx == 0.0:
+        return x
+    step = max(scale, 1e-15)
+    for _ in range(60):
+        lo = max(x - step, -_HALF_PI + 1e-15)
+        hi = min(x + step, _HALF_PI - 1e-15)
+        if g(lo) * gx <= 0.0:
+            return optimize.brentq(g, lo, x, xtol=1e-16, rtol=1e-15)
+        if g(hi) * gx <= 0.0:
+            return optimize.brentq(g, x, hi, xtol=1e-16, rtol=1e-15)
+        step *= 2.0
+    return x
+
+
+def tilt_range(system: BashirovSystem, phi10: float, n0: float,
+               invariant: float = 0.0) -> tuple[float, float]:
+    """(n1, n2), rad: the zeros of Phi(n) (5.2) between which n(t) moves, on the orbit
+    through (phi10, n0); (nan, nan) if the orbit reaches the zenith or nadir (n = +-pi/2,
+    excluded by Bashirov, sec. 4)."""
+    h2 = float(first_integral(phi10, n0, system, invariant))
+    g0, gpi = _branch_functions(system, invariant, h2)
+    a0 = float(_a0(n0, system, invariant))
+    scale = 1e-9 * (abs(a0) + system.k1)
+    cands = [_polish(g0, x, 1e-6) for x in _roots_on_half_circle(a0 + system.k1, system.k2, h2)]
+    cands += [_polish(gpi, x, 1e-6) for x in _roots_on_half_circle(a0 - system.k1, system.k2, h2)]
+    edges = sorted(set([-_HALF_PI, _HALF_PI] + cands))
+
+    def inside(x):
+        return gpi(x) <= 0.0 <= g0(x)
+
+    # The intervals between consecutive candidate roots are wholly in or out of the
+    # orbit's n-range; the component holding n0 is the answer.
+    segs = [(lo, hi, inside(0.5 * (lo + hi))) for lo, hi in zip(edges[:-1], edges[1:])]
+    k = None
+    for i, (lo, hi, ok) in enumerate(segs):
+        if ok and lo - scale <= n0 <= hi + scale:
+            k = i
+            break
+    if k is None:
+        return math.nan, math.nan
+    i0 = i1 = k
+    while i0 > 0 and segs[i0 - 1][2]:
+        i0 -= 1
+    while i1 < len(segs) - 1 and segs[i1 + 1][2]:
+        i1 += 1
+    n1, n2 = segs[i0][0], segs[i1][1]
+    if n1 <= -_HALF_PI or n2 >= _HALF_PI:
+        return math.nan, math.nan
+    return n1, n2
+
+
+def slow_period_quadrature(system: BashirovSystem, phi10: float, n0: float,
+                           invariant: float = 0.0) -> float:
+    """T, s: Bashirov (1983) eq. (5.1), T = (2 C / p_gamma) int_{n1}^{n2} dn / sqrt(Phi(n)),
+    Phi of (5.2)-(5.4), on the orbit of the averaged motion (4.8)-(4.10) through
+    (phi1, n) = (phi10, n0) (Bashirov's phi1, positive west; rad). The period of n(t),
+    in the oscillation and the rotation case alike; inf on the separatrix, nan where the
+    orbit reaches n = +-pi/2.
+
+    n = m + w sin(psi) takes out the inverse square-root singularities at n1, n2.
+    """
+    n1, n2 = tilt_range(system, phi10, n0, invariant)
+    if not (math.isfinite(n1) and math.isfinite(n2)):
+        return math.nan
+    h2 = float(first_integral(phi10, n0, system, invariant))
+    m = 0.5 * (n1 + n2)
+    w = 0.5 * (n2 - n1)
+    if w <= 0.0:
+        return math.nan
+
+    def integrand(psi):
+        p = float(phi_function(m + w * math.sin(psi), h2, system, invariant))
+        return w * math.cos(psi) / math.sqrt(p) if p > 0.0 else 0.0
+
+    val, _ = sp_integrate.quad(integrand, -_HALF_PI, _HALF_PI, epsabs=0.0, epsrel=1e-10,
+                               limit=400)
+    return 2.0 * system.C / system.h * val
+
+
+def nutation_correction_h1(system: BashirovSystem, nutation_amplitude_rad: float) -> float:
+    """h1 deg, N m: Bashirov (1983) eq. (5.20), h1 = a_H^2 H^2 (A3 + I2) / (2 I1 (A3 + I3)),
+    a_H the nutation amplitude in azimuth (rad), H = h."""
+    return (nutation_amplitude_rad ** 2 * system.h ** 2 * (system.A3 + system.I2)
+            / (2.0 * system.I1 * (system.A3 + system.I3)))
+
+
+def slow_period_closed_form(system: BashirovSystem, amplitude_rad: float,
+                            nutation_amplitude_rad: float = 0.0) -> float:
+    """T, s: Bashirov (1983) eq. (5.19), T = 4 K(kappa) sqrt(h / ((G - h1 deg) u2)),
+    kappa = alpha0 / 2 the modular angle (k = sin(alpha0 / 2)), alpha0 the amplitude of
+    alpha (rad), h1 deg of (5.20). The leading term in k1 / a0 = h u2 / G, exact as the
+    pendulum analogue; 2 pi sqrt(h / (G u2)) as alpha0 -> 0.
+    """
+    g_eff = system.G - nutation_correction_h1(system, nutation_amplitude_rad)
+    k = math.sin(0.5 * amplitude_rad)
+    return 4.0 * float(special.ellipk(k * k)) * math.sqrt(system.h / (g_eff * system.u2))
+
+
+def azimuth_amplitude(system: BashirovSystem, phi10: float, n0: float,
+                      invariant: float = 0.0) -> float:
+    """alpha0, rad: the largest |phi1| on an oscillating orbit through (phi10, n0). On the
+    level (4.8) the largest phi1 is where dE/dn = 0, E = sqrt((a0 + k1 cos phi1)^2 + k2^2),
+    so cos(alpha0) = (sqrt(h2^2 - k2^2) - a0) / k1 (a0 at n+); pi if the orbit rotates."""
+    h2 = float(first_integral(phi10, n0, system, invariant))
+    n_plus, _ = equilibria(system, invariant)
+    a0 = float(_a0(n_plus, system, invariant))
+    if h2 * h2 <= system.k2 ** 2:
+        return math.pi
+    c = (math.sqrt(h2 * h2 - system.k2 ** 2) - a0) / system.k1
+    return math.acos(max(-1.0, min(1.0, c))) if c >= -1.0 else math.pi
+
+
+def separatrix_level(system: BashirovSystem, invariant: float = 0.0) -> float:
+    """The value of h2 (4.8) that divides oscillation from rotation: R- = sqrt((a0 - k1)^2
+    + k2^2) at the saddle (pi, n-) when a0 > k1 (Fig. 6); |k2| when a0 <= k1 (no saddle,
+    Fig. 5: the orbit through the zenith)."""
+    _, n_minus = equilibria(system, invariant)
+    a0 = float(_a0(n_minus, system, invariant))
+    if a0 > system.k1:
+        return math.hypot(a0 - system.k1, system.k2)
+    return abs(system.k2)
+
+
+def slow_motion_case(system: BashirovSystem, phi10: float, n0: float,
+                     invariant: float = 0.0, rel_tol: float = 1e-9) -> str:
+    """'oscillation' (alpha swings about the meridian: (5.6), h2 above the separatrix
+    level), 'rotation' (alpha turns through 360 deg) or 'separatrix' (h2 within rel_tol
+    of the saddle's level; only when a0 > k1, Bashirov (1983) Figs. 4-6)."""
+    h2 = float(first_integral(phi10, n0, system, invariant))
+    level = separatrix_level(system, invariant)
+    _, n_minus = equilibria(system, invariant)
+    saddle = float(_a0(n_minus, system, invariant)) > system.k1
+    if saddle and abs(h2 - level) <= rel_tol * abs(level):
+        return 'separatrix'
+    return 'oscillation' if h2 > level else 'rotation'
+
+
+# --------------------------------------------------------------------------------------
+# From a trace.
+# --------------------------------------------------------------------------------------
+
+def _crossings(t, x, level, hysteresis):
+    """Times of upward and downward crossings of level, linearly interpolated; a crossing
+    counts only if x has been beyond level -+ hysteresis since the last one."""
+    up, down = [], []
+    armed_up = armed_down = False
+    for i in range(1, len(x)):
+        if x[i - 1] <= level - hysteresis:
+            armed_up = True
+        if x[i - 1] >= level + hysteresis:
+            armed_down = True
+        if armed_up and x[i - 1] <= level < x[i]:
+            up.append(t[i - 1] + (level - x[i - 1]) * (t[i] - t[i - 1]) / (x[i] - x[i - 1]))
+            armed_up = False
+        elif armed_down and x[i - 1] >= level > x[i]:
+            down.append(t[i - 1] + (level - x[i - 1]) * (t[i] - t[i - 1]) / (x[i] - x[i - 1]))
+            armed_down = False
+    return up, down
+
+
+def slow_period_from_trace(t_s, x) -> float:
+    """The period, s, of the slow oscillation of the sampled signal x(t_s): the mean time
+    between successive crossings of its mid-range in the same direction (hysteresis a
+    quarter of the half-range, so that nutation ripple cannot add crossings). Pass alpha
+    for an oscillating compass, beta (= n + ripple) in any case. nan unless the trace
+    holds two crossings in the same direction.
+    """
+    t = np.asarray(t_s, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    if t.shape != x.shape or t.ndim != 1 or t.size < 3:
+        raise ValueError('t_s and x: must be 1-D arrays of the same length >= 3')
+    lo, hi = float(np.min(x)), float(np.max(x))
+    if not hi > lo:
+        return math.nan
+    up, down = _crossings(t, x, 0.5 * (lo + hi), 0.25 * (hi - lo))
+    intervals = list(np.diff(up)) + list(np.diff(down))
+    return float(np.mean(intervals)) if intervals else math.nan
+
+
+def nutation_frequency_from_trace(t_s, x, poly_degree: int = 5) -> float:
+    """The nutation frequency, rad/s, in a densely sampled x(t_s) (many samples per
+    nutation period) over a window short against the slow period: a polynomial of
+    poly_degree takes out the slow motion; the zero crossings of the remainder give
+    omega = pi (crossings - 1) / (last - first crossing time)."""
+    t = np.asarray(t_s, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    tc = (t - t.mean()) / (0.5 * (t[-1] - t[0]))
+    r = x - np.polynomial.polynomial.polyval(
+        tc, np.polynomial.polynomial.polyfit(tc, x, poly_degree))
+    i = np.nonzero(np.signbit(r[1:]) != np.signbit(r[:-1]))[0]
+    if i.size < 3:
+        return math.nan
+    tz = t[i] - r[i] * (t[i + 1] - t[i]) / (r[i + 1] - r[i])
+    return math.pi * (tz.size - 1) / (tz[-1] - tz[0])
+
+
+# --------------------------------------------------------------------------------------
+# The summary for the stability report.
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SlowMotionSummary:
+    """Slow-motion quantities of Bashirov (1983) sec. 4-5, named as in StabilityReport.msg.
+
+    Attributes:
+      angular_momentum: h = p_gamma, kg m^2/s.
+      pendulosity: G = M g l, N m.
+      slow_period_quadrature_s: T by (5.1)-(5.4), s.
+      slow_period_closed_form_s: T by (5.19)-(5.20), s.
+      nutation_frequency: omega2(n0), rad/s, (4.12).
+      slow_frequency: omega1(n0), rad/s, (4.5) (the nutation-driven precession; 0 without
+        nutation; the swing itself has angular frequency 2 pi / T).
+      equilibrium_tilt_plus, equilibrium_tilt_minus: n+, n- of (5.4), rad.
+      slow_motion_case: 'oscillation', 'separatrix' or 'rotation' (Figs. 4-6).
+      small_amplitude_period_s: 2 pi sqrt(h / (G u2)), s.
+      azimuth_amplitude_rad: the largest |alpha| on the orbit, rad (pi if rotating).
+      tilt_min_rad, tilt_max_rad: n1, n2, the zeros of Phi (5.2), rad.
+      nutation_amplitude_rad: a_H of (5.20), rad (as given).
+      epsilon_sq: (2.5). a, k1, k2, h2: the constants of (4.8).
+      has_separatrix: a0 > k1 (Fig. 6 rather than Fig. 5).
+    """
+
+    angular_momentum: float
+    pendulosity: float
+    slow_period_quadrature_s: float
+    slow_period_closed_form_s: float
+    nutation_frequency: float
+    slow_frequency: float
+    equilibrium_tilt_plus: float
+    equilibrium_tilt_minus: float
+    slow_motion_case: str
+    small_amplitude_period_s: float
+    azimuth_amplitude_rad: float
+    tilt_min_rad: float
+    tilt_max_rad: float
+    nutation_amplitude_rad: float
+    epsilon_sq: float
+    a: float
+    k1: float
+    k2: float
+    h2: float
+    has_separatrix: bool
+
+
+def slow_motion_summary(params: BashirovParameters, latitude_rad: float, alpha0_rad: float,
+                        beta0_rad: float = 0.0, *, nutation_amplitude_rad: float = 0.0,
+                        earth: Earth = EARTH) -> SlowMotionSummary:
+    """The slow motion through (alpha0, beta0) by Bashirov (1983) sec. 4-5.
+
+    Args:
+      params: the gyrocompass. latitude_rad: of the base.
+      alpha0_rad: azimuth of the centre of the nutation from the meridian, positive east.
+      beta0_rad: its elevation. nutation_amplitude_rad: a_H, the nutation amplitude in
+      azimuth (0 for a start on the slow motion). earth: R, g, U.
+    """
+    system = bashirov_system(params, latitude_rad, earth)
+    phi10 = -float(alpha0_rad)
+    n0 = float(beta0_rad)
+    N = float(nutation_invariant(nutation_amplitude_rad, n0, system))
+    case = slow_motion_case(system, phi10, n0, N)
+    n_plus, n_minus = equilibria(system, N)
+    n1, n2 = tilt_range(system, phi10, n0, N)
+    amp = azimuth_amplitude(system, phi10, n0, N) if case == 'oscillation' else math.pi
+    closed = (slow_period_closed_form(system, amp, nutation_amplitude_rad)
+              if case == 'oscillation' else math.nan)
+    quad = slow_period_quadrature(system, phi10, n0, N) if case != 'separatrix' else math.inf
+    return SlowMotionSummary(
+        angular_momentum=system.h, pendulosity=system.G,
+        slow_period_quadrature_s=quad, slow_period_closed_form_s=closed,
+        nutation_frequency=float(nutation_frequency(n0, system)),
+        slow_frequency=float(slow_frequency_omega1(n0, N, system)),
+        equilibrium_tilt_plus=n_plus, equilibrium_tilt_minus=n_minus,
+        slow_motion_case=case,
+        small_amplitude_period_s=2.0 * math.pi / system.small_amplitude_slow_frequency,
+        azimuth_amplitude_rad=amp, tilt_min_rad=n1, tilt_max_rad=n2,
+        nutation_amplitude_rad=float(nutation_amplitude_rad), epsilon_sq=system.epsilon_sq,
+        a=system.a, k1=system.k1, k2=system.k2,
+        h2=float(first_integral(phi10, n0, system, N)),
+        has_separatrix=bool(float(_a0(n_minus, system, N)) > system.k1))
