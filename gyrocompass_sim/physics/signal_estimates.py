@@ -159,7 +159,9 @@ def matrix_pencil(y: np.ndarray, dt_s: float, order: int) -> np.ndarray:
     pencil = max(order + 1, n // 3)
     hankel = np.lib.stride_tricks.sliding_window_view(y, pencil + 1)
     vt = np.linalg.svd(hankel, full_matrices=False)[2]
-    v = vt[:order].conj().T
+    # Rows of vt span the row space of the Hankel matrix, spanned by (1, z_k, z_k^2, ...):
+    # shifting by one sample multiplies each such row by z_k.
+    v = vt[:order].T
     z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
     return np.log(z.astype(complex)) / dt_s
 
@@ -231,12 +233,15 @@ def _seed(tau: np.ndarray, y: np.ndarray, n_modes: int, offset: bool):
     is_complex = np.iscomplexobj(y)
     order = (n_modes if is_complex else 2 * n_modes) + (1 if offset else 0)
     rates = matrix_pencil(ys, ts[1] - ts[0], order)
-    if offset:  # the rate nearest zero is the offset's; the constant column replaces it
-        rates = np.delete(rates, int(np.argmin(np.abs(rates))))
+    # A noise root can lie far off the unit circle; e^50 over a window is beyond any real signal.
+    rates = np.clip(rates.real, -50.0, 50.0) + 1j * rates.imag
     design = _design(tau, rates, offset)
     coef = np.linalg.lstsq(design, y.astype(complex), rcond=None)[0]
-    # Of a real signal's conjugate pairs keep the member with Im > 0 (its partner has c conjugated).
-    candidates = np.flatnonzero(rates.imag > 0.0) if not is_complex else np.arange(rates.size)
+    # A candidate turns at least half a cycle in the window (tau in [0, 1]); the rest
+    # (the offset's rate near zero, a spurious root of noise) only helps the linear fit.
+    # Of a real signal's conjugate pairs keep the member with Im > 0 (its partner's c is conjugated).
+    turning = np.abs(rates.imag) >= math.pi
+    candidates = np.flatnonzero(turning & (rates.imag > 0.0) if not is_complex else turning)
     if candidates.size < n_modes:
         return None
     size = np.abs(coef[candidates]) * np.exp(rates[candidates].real * tau[-1])
