@@ -287,20 +287,36 @@ def slow_period_from_trace(t_s, x) -> float:
 
 
 def nutation_frequency_from_trace(t_s, x, poly_degree: int = 5) -> float:
-    """The nutation frequency, rad/s, in a densely sampled x(t_s) (many samples per
-    nutation period) over a window short against the slow period: a polynomial of
-    poly_degree takes out the slow motion; the zero crossings of the remainder give
-    omega = pi (crossings - 1) / (last - first crossing time)."""
+    """The nutation frequency, rad/s, in a densely sampled x(t_s) (several samples per
+    nutation period) over a window short against the slow period.
+
+    x is fitted by least squares with a polynomial of poly_degree (the slow motion) plus
+    A cos(omega t) + B sin(omega t); omega minimises the residual, searched within one
+    FFT bin of the periodogram's peak. Fitting trend and sinusoid together keeps the
+    polynomial from eating into the sinusoid at the window's ends, which biases simpler
+    estimates (zero crossings of a detrended signal) by ~1e-3.
+    """
     t = np.asarray(t_s, dtype=np.float64)
     x = np.asarray(x, dtype=np.float64)
-    tc = (t - t.mean()) / (0.5 * (t[-1] - t[0]))
-    r = x - np.polynomial.polynomial.polyval(
-        tc, np.polynomial.polynomial.polyfit(tc, x, poly_degree))
-    i = np.nonzero(np.signbit(r[1:]) != np.signbit(r[:-1]))[0]
-    if i.size < 3:
-        return math.nan
-    tz = t[i] - r[i] * (t[i + 1] - t[i]) / (r[i + 1] - r[i])
-    return math.pi * (tz.size - 1) / (tz[-1] - tz[0])
+    if t.shape != x.shape or t.ndim != 1 or t.size < 4 * (poly_degree + 3):
+        raise ValueError('t_s and x: must be 1-D arrays of the same, sufficient length')
+    half = 0.5 * (t[-1] - t[0])
+    tc = t - (t[0] + half)
+    V = np.polynomial.polynomial.polyvander(tc / half, poly_degree)
+    r = x - V @ np.linalg.lstsq(V, x, rcond=None)[0]
+    dt = float(np.median(np.diff(t)))
+    spec = np.abs(np.fft.rfft(r * np.hanning(r.size)))
+    k = int(np.argmax(spec[1:])) + 1
+    bin_w = 2.0 * math.pi / (dt * r.size)
+
+    def misfit(omega):
+        M = np.column_stack([V, np.cos(omega * tc), np.sin(omega * tc)])
+        c = np.linalg.lstsq(M, x, rcond=None)[0]
+        return float(np.sum((x - M @ c) ** 2))
+
+    res = optimize.minimize_scalar(misfit, bounds=((k - 1) * bin_w, (k + 1) * bin_w),
+                                   method='bounded', options={'xatol': 1e-9 * k * bin_w})
+    return float(res.x)
 
 
 # --------------------------------------------------------------------------------------
