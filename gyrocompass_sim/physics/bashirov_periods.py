@@ -25,7 +25,7 @@ from scipy import integrate as sp_integrate
 from scipy import optimize, special
 
 from .bashirov import EARTH, BashirovParameters, BashirovSystem, Earth, bashirov_system
-from .bashirov_averaged import (first_integral, nutation_frequency, nutation_invariant,
+from .bashirov_averaged import (nutation_frequency, nutation_invariant,
                                 nutation_term_h1, slow_frequency_omega1)
 
 _HALF_PI = 0.5 * math.pi
@@ -44,9 +44,8 @@ def equilibria(system: BashirovSystem, invariant: float = 0.0) -> tuple[float, f
     when a0 > k1 (the separatrix of Fig. 6) and a centre when a0 < k1 (Fig. 5).
     """
     k1, k2 = system.k1, system.k2
-    n_plus = math.atan(k2 / (system.a + k1))
-    n_minus = math.atan(k2 / (system.a - k1)) if system.a != k1 else math.copysign(_HALF_PI, k2)
-    for _ in range(3):   # h1(n) varies with n only through B(n): a fixed point, converged at once
+    n_plus = n_minus = 0.0
+    for _ in range(4):   # h1 depends on n only through B(n): a fixed point, converged at once
         n_plus = math.atan(k2 / (float(_a0(n_plus, system, invariant)) + k1))
         d = float(_a0(n_minus, system, invariant)) - k1
         n_minus = math.atan(k2 / d) if d != 0.0 else math.copysign(_HALF_PI, k2)
@@ -58,10 +57,10 @@ def phi_function(n, h2, system: BashirovSystem, invariant: float = 0.0):
 
       Phi = rho0^2 [h2' - cos(n - n+)] [cos(n - n-) - h2''] / cos^2 n
 
-    with rho0^2 = R+ R-, R+- = sqrt((a0 +- k1)^2 + k2^2), h2' = h2 / R+, h2'' = h2 / R-.
-    R- carries the sign of a0 - k1, which keeps (5.2) exact for a0 < k1 too (with the
-    principal n- of (5.4)). Phi = (dn/dtau)^2 = k1^2 sin^2(phi1) on the orbit, i.e. the
-    radicand of (4.11) divided by cos^2 n.
+    with rho0^2 = R+ R-, R+- = sqrt((a0 +- k1)^2 + k2^2), h2' = h2 / R+, h2'' = h2 / R-,
+    a0 = a - h1(n). R- carries the sign of a0 - k1, which keeps (5.2) exact for a0 < k1
+    too (with the principal n- of (5.4)). Phi = (dn/dtau)^2 = k1^2 sin^2(phi1) on the
+    orbit: the radicand of (4.11) divided by cos^2 n.
     """
     n = np.asarray(n, dtype=np.float64)
     k1, k2 = system.k1, system.k2
@@ -75,76 +74,91 @@ def phi_function(n, h2, system: BashirovSystem, invariant: float = 0.0):
             * (np.cos(n - n_minus) - h2 / r_minus) / (c * c))
 
 
-def _branch_functions(system, invariant, h2):
-    """g0(n) = E(0, n) - h2 and g_pi(n) = E(pi, n) - h2, E the left side of (4.8):
-    Phi >= 0 exactly where g_pi <= 0 <= g0."""
+@dataclass(frozen=True)
+class SlowOrbit:
+    """An orbit of the averaged motion (4.8)-(4.10), with a0 = a - h1 held constant as in
+    Bashirov (1983) sec. 5 (exact when I2 = I3 or without nutation; otherwise a0 is
+    taken at n+, as the paper does for a0 >> k1).
+
+    On it E(phi1, n) = R+ cos(n - n+) - 2 k1 cos(n) sin^2(phi1 / 2) = h2 (4.8), and
+    depth = h2 - R+ <= 0 is kept separately: h2 and R+ agree to ~k1 / a0 ~ 1e-3 (to
+    ~1e-8 for a small swing), so their difference would lose that many digits.
+    """
+
+    a0: float
+    k1: float
+    k2: float
+    r_plus: float        # sqrt((a0 + k1)^2 + k2^2)
+    r_minus: float       # sign(a0 - k1) sqrt((a0 - k1)^2 + k2^2)
+    n_plus: float        # (5.4)
+    n_minus: float       # (5.4), principal value
+    depth: float         # h2 - R+
+
+    @property
+    def h2(self) -> float:
+        return self.r_plus + self.depth
+
+    def g0(self, n):
+        """E(0, n) - h2 (>= 0 inside the orbit's n-range)."""
+        return -2.0 * self.r_plus * np.sin(0.5 * (n - self.n_plus)) ** 2 - self.depth
+
+    def g_pi(self, n):
+        """E(pi, n) - h2 (<= 0 inside the orbit's n-range)."""
+        return self.r_minus * np.cos(n - self.n_minus) - self.h2
+
+    def phi(self, n):
+        """Phi(n) of (5.2), factored as -g0 g_pi / cos^2 n (the same product, written so
+        that neither factor cancels)."""
+        c = np.cos(n)
+        return -self.g0(n) * self.g_pi(n) / (c * c)
+
+
+def slow_orbit(system: BashirovSystem, phi10: float, n0: float,
+               invariant: float = 0.0) -> SlowOrbit:
+    """The orbit of (4.8)-(4.10) through (phi1, n) = (phi10, n0) (Bashirov's phi1, rad)."""
+    n_plus, n_minus = equilibria(system, invariant)
+    a0 = float(_a0(n_plus, system, invariant))
     k1, k2 = system.k1, system.k2
-
-    def g0(n):
-        return float((_a0(n, system, invariant) + k1) * math.cos(n) + k2 * math.sin(n) - h2)
-
-    def gpi(n):
-        return float((_a0(n, system, invariant) - k1) * math.cos(n) + k2 * math.sin(n) - h2)
-
-    return g0, gpi
-
-
-def _roots_on_half_circle(amp_cos, amp_sin, level):
-    """Roots in (-pi/2, pi/2) of amp_cos cos n + amp_sin sin n = level."""
-    r = math.hypot(amp_cos, amp_sin)
-    if r == 0.0 or abs(level) > r:
-        return []
-    nu = math.atan2(amp_sin, amp_cos)
-    d = math.acos(max(-1.0, min(1.0, level / r)))
-    out = []
-    for x in (nu + d, nu - d):
-        x = (x + math.pi) % (2.0 * math.pi) - math.pi
-        if -_HALF_PI < x < _HALF_PI:
-            out.append(x)
-    return out
+    r_plus = math.hypot(a0 + k1, k2)
+    n_plus = math.atan(k2 / (a0 + k1))
+    depth = (-2.0 * r_plus * math.sin(0.5 * (n0 - n_plus)) ** 2
+             - 2.0 * k1 * math.cos(n0) * math.sin(0.5 * phi10) ** 2)
+    return SlowOrbit(a0=a0, k1=k1, k2=k2, r_plus=r_plus,
+                     r_minus=math.copysign(math.hypot(a0 - k1, k2), a0 - k1),
+                     n_plus=n_plus, n_minus=n_minus, depth=depth)
 
 
-def _polish(g, x, scale):
-    """Refine a root of g near x (brentq on a bracket grown from x)."""
-    gx = g(x)
-    if gx == 0.0:
-        return x
-    step = max(scale, 1e-15)
-    for _ in range(60):
-        lo = max(x - step, -_HALF_PI + 1e-15)
-        hi = min(x + step, _HALF_PI - 1e-15)
-        if g(lo) * gx <= 0.0:
-            return optimize.brentq(g, lo, x, xtol=1e-16, rtol=1e-15)
-        if g(hi) * gx <= 0.0:
-            return optimize.brentq(g, x, hi, xtol=1e-16, rtol=1e-15)
-        step *= 2.0
-    return x
+def _wrap_half_circle(x):
+    x = (x + math.pi) % (2.0 * math.pi) - math.pi
+    return [x] if -_HALF_PI < x < _HALF_PI else []
 
 
 def tilt_range(system: BashirovSystem, phi10: float, n0: float,
                invariant: float = 0.0) -> tuple[float, float]:
-    """(n1, n2), rad: the zeros of Phi(n) (5.2) between which n(t) moves, on the orbit
+    """(n1, n2), rad: the zeros of Phi(n) (5.2) between which n(t) moves on the orbit
     through (phi10, n0); (nan, nan) if the orbit reaches the zenith or nadir (n = +-pi/2,
     excluded by Bashirov, sec. 4)."""
-    h2 = float(first_integral(phi10, n0, system, invariant))
-    g0, gpi = _branch_functions(system, invariant, h2)
-    a0 = float(_a0(n0, system, invariant))
-    scale = 1e-9 * (abs(a0) + system.k1)
-    cands = [_polish(g0, x, 1e-6) for x in _roots_on_half_circle(a0 + system.k1, system.k2, h2)]
-    cands += [_polish(gpi, x, 1e-6) for x in _roots_on_half_circle(a0 - system.k1, system.k2, h2)]
+    o = slow_orbit(system, phi10, n0, invariant)
+    cands = []
+    x = -o.depth / (2.0 * o.r_plus)              # g0 = 0: sin^2((n - n+)/2) = x
+    if 0.0 <= x <= 1.0:
+        d = 2.0 * math.asin(math.sqrt(x))
+        cands += _wrap_half_circle(o.n_plus + d) + _wrap_half_circle(o.n_plus - d)
+    c = o.h2 / o.r_minus                         # g_pi = 0: cos(n - n-) = h2 / R-
+    if -1.0 <= c <= 1.0:
+        d = math.acos(c)
+        cands += _wrap_half_circle(o.n_minus + d) + _wrap_half_circle(o.n_minus - d)
     edges = sorted(set([-_HALF_PI, _HALF_PI] + cands))
 
-    def inside(x):
-        return gpi(x) <= 0.0 <= g0(x)
+    def inside(n):
+        return o.g_pi(n) <= 0.0 <= o.g0(n)
 
-    # The intervals between consecutive candidate roots are wholly in or out of the
-    # orbit's n-range; the component holding n0 is the answer.
+    # Between consecutive zeros each interval is wholly in or out of the orbit's n-range;
+    # the run of inside intervals that holds n0 is the answer.
     segs = [(lo, hi, inside(0.5 * (lo + hi))) for lo, hi in zip(edges[:-1], edges[1:])]
-    k = None
-    for i, (lo, hi, ok) in enumerate(segs):
-        if ok and lo - scale <= n0 <= hi + scale:
-            k = i
-            break
+    tol = 1e-12 * max(1.0, abs(n0))
+    k = next((i for i, (lo, hi, ok) in enumerate(segs) if ok and lo - tol <= n0 <= hi + tol),
+             None)
     if k is None:
         return math.nan, math.nan
     i0 = i1 = k
@@ -162,26 +176,24 @@ def slow_period_quadrature(system: BashirovSystem, phi10: float, n0: float,
                            invariant: float = 0.0) -> float:
     """T, s: Bashirov (1983) eq. (5.1), T = (2 C / p_gamma) int_{n1}^{n2} dn / sqrt(Phi(n)),
     Phi of (5.2)-(5.4), on the orbit of the averaged motion (4.8)-(4.10) through
-    (phi1, n) = (phi10, n0) (Bashirov's phi1, positive west; rad). The period of n(t),
-    in the oscillation and the rotation case alike; inf on the separatrix, nan where the
-    orbit reaches n = +-pi/2.
+    (phi1, n) = (phi10, n0) (Bashirov's phi1, positive west; rad). It is the period of
+    n(t), in the oscillation and the rotation case alike; nan on the separatrix (where it
+    is infinite) and where the orbit reaches n = +-pi/2.
 
     n = m + w sin(psi) takes out the inverse square-root singularities at n1, n2.
     """
     n1, n2 = tilt_range(system, phi10, n0, invariant)
-    if not (math.isfinite(n1) and math.isfinite(n2)):
+    if not (math.isfinite(n1) and math.isfinite(n2)) or n2 <= n1:
         return math.nan
-    h2 = float(first_integral(phi10, n0, system, invariant))
+    o = slow_orbit(system, phi10, n0, invariant)
     m = 0.5 * (n1 + n2)
     w = 0.5 * (n2 - n1)
-    if w <= 0.0:
-        return math.nan
 
     def integrand(psi):
-        p = float(phi_function(m + w * math.sin(psi), h2, system, invariant))
+        p = float(o.phi(m + w * math.sin(psi)))
         return w * math.cos(psi) / math.sqrt(p) if p > 0.0 else 0.0
 
-    val, _ = sp_integrate.quad(integrand, -_HALF_PI, _HALF_PI, epsabs=0.0, epsrel=1e-10,
+    val, _ = sp_integrate.quad(integrand, -_HALF_PI, _HALF_PI, epsabs=0.0, epsrel=1e-11,
                                limit=400)
     return 2.0 * system.C / system.h * val
 
@@ -207,41 +219,41 @@ def slow_period_closed_form(system: BashirovSystem, amplitude_rad: float,
 
 def azimuth_amplitude(system: BashirovSystem, phi10: float, n0: float,
                       invariant: float = 0.0) -> float:
-    """alpha0, rad: the largest |phi1| on an oscillating orbit through (phi10, n0). On the
-    level (4.8) the largest phi1 is where dE/dn = 0, E = sqrt((a0 + k1 cos phi1)^2 + k2^2),
-    so cos(alpha0) = (sqrt(h2^2 - k2^2) - a0) / k1 (a0 at n+); pi if the orbit rotates."""
-    h2 = float(first_integral(phi10, n0, system, invariant))
-    n_plus, _ = equilibria(system, invariant)
-    a0 = float(_a0(n_plus, system, invariant))
-    if h2 * h2 <= system.k2 ** 2:
+    """alpha0, rad: the largest |phi1| on an oscillating orbit through (phi10, n0), pi if
+    it rotates. The largest phi1 on the level (4.8) lies where dE/dn = 0, where E =
+    sqrt(X^2 + k2^2), X = a0 + k1 cos(phi1); with (a0 + k1)^2 - X^2 = -depth (2 R+ + depth)
+    this gives 2 k1 sin^2(alpha0 / 2) = -depth (2 R+ + depth) / (a0 + k1 + X), free of
+    cancellation for small swings."""
+    o = slow_orbit(system, phi10, n0, invariant)
+    x2 = o.h2 ** 2 - o.k2 ** 2
+    if x2 <= 0.0:
         return math.pi
-    c = (math.sqrt(h2 * h2 - system.k2 ** 2) - a0) / system.k1
-    return math.acos(max(-1.0, min(1.0, c))) if c >= -1.0 else math.pi
+    X = math.sqrt(x2)
+    s2 = -o.depth * (2.0 * o.r_plus + o.depth) / ((o.a0 + o.k1 + X) * 2.0 * o.k1)
+    return 2.0 * math.asin(math.sqrt(s2)) if 0.0 <= s2 < 1.0 else math.pi
 
 
 def separatrix_level(system: BashirovSystem, invariant: float = 0.0) -> float:
     """The value of h2 (4.8) that divides oscillation from rotation: R- = sqrt((a0 - k1)^2
     + k2^2) at the saddle (pi, n-) when a0 > k1 (Fig. 6); |k2| when a0 <= k1 (no saddle,
     Fig. 5: the orbit through the zenith)."""
-    _, n_minus = equilibria(system, invariant)
-    a0 = float(_a0(n_minus, system, invariant))
-    if a0 > system.k1:
-        return math.hypot(a0 - system.k1, system.k2)
-    return abs(system.k2)
+    o = slow_orbit(system, 0.0, 0.0, invariant)
+    return o.r_minus if o.a0 > o.k1 else abs(o.k2)
 
 
 def slow_motion_case(system: BashirovSystem, phi10: float, n0: float,
                      invariant: float = 0.0, rel_tol: float = 1e-9) -> str:
     """'oscillation' (alpha swings about the meridian: (5.6), h2 above the separatrix
     level), 'rotation' (alpha turns through 360 deg) or 'separatrix' (h2 within rel_tol
-    of the saddle's level; only when a0 > k1, Bashirov (1983) Figs. 4-6)."""
-    h2 = float(first_integral(phi10, n0, system, invariant))
+    of the saddle's level, as a fraction of the range 2 k1 of h2 over the oscillations;
+    only when a0 > k1: Bashirov (1983) Figs. 4-6)."""
+    o = slow_orbit(system, phi10, n0, invariant)
     level = separatrix_level(system, invariant)
-    _, n_minus = equilibria(system, invariant)
-    saddle = float(_a0(n_minus, system, invariant)) > system.k1
-    if saddle and abs(h2 - level) <= rel_tol * abs(level):
+    # h2 - level from depth, not from h2: R+ - R- ~ 2 k1 is what matters, not ~a0
+    excess = o.depth + (o.r_plus - level)
+    if o.a0 > o.k1 and abs(excess) <= rel_tol * 2.0 * o.k1:
         return 'separatrix'
-    return 'oscillation' if h2 > level else 'rotation'
+    return 'oscillation' if excess > 0.0 else 'rotation'
 
 
 # --------------------------------------------------------------------------------------
@@ -330,8 +342,8 @@ class SlowMotionSummary:
     Attributes:
       angular_momentum: h = p_gamma, kg m^2/s.
       pendulosity: G = M g l, N m.
-      slow_period_quadrature_s: T by (5.1)-(5.4), s.
-      slow_period_closed_form_s: T by (5.19)-(5.20), s.
+      slow_period_quadrature_s: T by (5.1)-(5.4), s (inf on the separatrix).
+      slow_period_closed_form_s: T by (5.19)-(5.20), s (nan unless oscillating with a0 > k1).
       nutation_frequency: omega2(n0), rad/s, (4.12).
       slow_frequency: omega1(n0), rad/s, (4.5) (the nutation-driven precession; 0 without
         nutation; the swing itself has angular frequency 2 pi / T).
@@ -385,20 +397,22 @@ def slow_motion_summary(params: BashirovParameters, latitude_rad: float, alpha0_
     case = slow_motion_case(system, phi10, n0, N)
     n_plus, n_minus = equilibria(system, N)
     n1, n2 = tilt_range(system, phi10, n0, N)
+    has_separatrix = bool(float(_a0(n_minus, system, N)) > system.k1)
     amp = azimuth_amplitude(system, phi10, n0, N) if case == 'oscillation' else math.pi
+    # (5.19) is the pendulum limit a0 >> k1; without the saddle it describes nothing
     closed = (slow_period_closed_form(system, amp, nutation_amplitude_rad)
-              if case == 'oscillation' else math.nan)
+              if case == 'oscillation' and has_separatrix else math.nan)
     quad = slow_period_quadrature(system, phi10, n0, N) if case != 'separatrix' else math.inf
     return SlowMotionSummary(
         angular_momentum=system.h, pendulosity=system.G,
         slow_period_quadrature_s=quad, slow_period_closed_form_s=closed,
         nutation_frequency=float(nutation_frequency(n0, system)),
-        slow_frequency=float(slow_frequency_omega1(n0, N, system)),
+        slow_frequency=float(slow_frequency_omega1(n0, N, system)) + 0.0,   # no -0.0
         equilibrium_tilt_plus=n_plus, equilibrium_tilt_minus=n_minus,
         slow_motion_case=case,
         small_amplitude_period_s=2.0 * math.pi / system.small_amplitude_slow_frequency,
         azimuth_amplitude_rad=amp, tilt_min_rad=n1, tilt_max_rad=n2,
         nutation_amplitude_rad=float(nutation_amplitude_rad), epsilon_sq=system.epsilon_sq,
         a=system.a, k1=system.k1, k2=system.k2,
-        h2=float(first_integral(phi10, n0, system, N)),
-        has_separatrix=bool(float(_a0(n_minus, system, N)) > system.k1))
+        h2=slow_orbit(system, phi10, n0, N).h2,
+        has_separatrix=has_separatrix)
