@@ -236,6 +236,29 @@ class BagWriter:
         self._check_open()
         self._end_chunk()
 
+    def add_metadata(self, name: str, record: Mapping[str, str]) -> None:
+        """Write a metadata record into the current file now, and into every later file.
+
+        For what becomes known only while recording (e.g. a recorder fetching the simulation's
+        parameters). A name is written once; adding it again with another map is an error.
+        """
+        self._check_open()
+        if name == ROSBAG2_RECORD_NAME:
+            raise ValueError(f'metadata record {name!r} is written by the writer')
+        record = {str(k): str(v) for k, v in record.items()}
+        known = self._records.get(name)
+        if known is not None:
+            if known != record:
+                raise BagError(f'metadata record {name!r} was already written otherwise')
+            return
+        self._records[name] = record
+        assert self._file is not None
+        self._file.mcap.add_metadata(name, record)
+
+    def set_config(self, config: Mapping[str, object]) -> None:
+        """Store the simulation configuration (when it was not known at construction)."""
+        self.add_metadata(CONFIG_RECORD_NAME, encode_config(config))
+
     def split(self) -> None:
         """Start the next file now (unless the current one holds no message yet)."""
         self._check_open()

@@ -1,0 +1,96 @@
+"""``gyrocompass check BAG``: is a recorded bag complete, consistent and reproducible?
+
+Runs every check of :data:`CHECKS` on the bag and lists the differences they find:
+
+* ``structure`` (:func:`gyrocompass_sim.bag.check.structure_differences`): every file has its
+  footer and summary, every message decodes with the schemas embedded in the bag, and the
+  message counts and time ranges agree between the messages, the MCAP statistics,
+  metadata.yaml and the rosbag2 records; the QoS and type hashes agree between metadata.yaml
+  and the channels.
+
+``gyrocompass check --salvage BAG [--out DIR]`` rebuilds a bag whose writer was killed (no
+footer or summary, a partial last chunk, no metadata.yaml) into the new directory DIR (default
+``BAG_salvaged``), keeping every complete chunk, then checks the result. The input is never
+changed.
+
+Exit status: 0 = every check holds, 1 = differences (listed on stdout), 2 = bad input (one
+line on stderr): a truncated file, a corrupt chunk, a non-ROS MCAP, a file that is not MCAP,
+a bag without metadata.yaml, a missing schema.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from pathlib import Path
+
+_PROG = 'gyrocompass check'
+
+# The checks, in order: name -> 'module:function'. Each function takes the open
+# gyrocompass_sim.bag.reader.BagReader and returns a list of differences (strings), empty when
+# the check holds; it raises gyrocompass_sim.bag.errors.BagError for a bag it cannot read.
+# The reproduction (b) and stability (c) checks plug in here.
+CHECKS: tuple[tuple[str, str], ...] = (
+    ('structure', 'gyrocompass_sim.bag.check:structure_differences'),
+)
+
+
+def register(subparsers) -> None:
+    """Add the ``check`` subcommand to the ``gyrocompass`` command line."""
+    parser = subparsers.add_parser(
+        'check', help='check a recorded bag (structure, reproduction), or salvage it',
+        description='Check that a bag is complete and consistent: ' +
+                    ', '.join(name for name, _ in CHECKS) + '. With --salvage, rebuild the bag '
+                    'of a killed writer into a new directory first.',
+        epilog='Exit status: 0 = all checks hold, 1 = differences found, 2 = bad input.')
+    parser.add_argument('bag', metavar='BAG',
+                        help='a rosbag2 directory (metadata.yaml and *.mcap) or one .mcap file')
+    parser.add_argument('--salvage', action='store_true',
+                        help='rebuild a bag whose writer was killed into a new directory, '
+                             'keeping every complete chunk, and check the result')
+    parser.add_argument('--out', metavar='DIR',
+                        help='with --salvage: the new bag directory (default: BAG_salvaged)')
+    parser.add_argument('--only', metavar='CHECK', nargs='+',
+                        choices=[name for name, _ in CHECKS],
+                        help='run only these checks')
+    parser.set_defaults(func=run)
+
+
+def load_checks(names=None):
+    """``[(name, function)]`` of :data:`CHECKS` (all, or those named)."""
+    out = []
+    for name, target in CHECKS:
+        if names and name not in names:
+            continue
+        module, function = target.split(':')
+        out.append((name, getattr(importlib.import_module(module), function)))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check (or salvage and check) ``args.bag``; the exit status as in the module docstring."""
+    from gyrocompass_sim.bag.check import format_report, run_checks
+    from gyrocompass_sim.bag.errors import BagError
+    from gyrocompass_sim.bag.reader import BagReader
+
+    if args.out is not None and not args.salvage:
+        print(f'{_PROG}: error: --out goes with --salvage', file=sys.stderr)
+        return 2
+    path = Path(args.bag)
+    try:
+        if args.salvage:
+            from gyrocompass_sim.bag.salvage import salvage
+
+            report = salvage(path, args.out)
+            for line in report.summary_lines():
+                print(line)
+            path = report.output
+        checks = load_checks(args.only)
+        with BagReader(path) as bag:
+            differences = run_checks(bag, checks)
+    except (BagError, OSError) as error:
+        print(f'{_PROG}: error: {error}', file=sys.stderr)
+        return 2
+    print(format_report(str(path), differences, [name for name, _ in checks]))
+    return 1 if differences else 0

@@ -1,0 +1,299 @@
+"""``recorder_node``: records the simulation's topics into a rosbag2 (Jazzy) MCAP bag.
+
+Subscriptions are raw: the serialized bytes go to the bag as they arrive, nothing is
+deserialized. A topic is subscribed once a publisher of it is seen on the graph (polled with
+``get_topic_names_and_types``), with a QoS matched to the publishers' offers as rosbag2 does
+(reliable only if every publisher is reliable and ``qos`` is ``reliable``; transient local only
+if every publisher is), and the offered profiles and the type hash the publishers announce go
+into the bag. Topics named in ``topics`` are recorded, and every topic that appears under one of
+``discover_prefixes``.
+
+Log time (the MCAP log time, rosbag2's ``recv_timestamp``) is the receive time on the node's
+clock: wall time, or simulation time from ``/clock`` when the node runs with
+``use_sim_time:=true``. The publish time is the DDS source timestamp of the message.
+
+The parameters of ``config_node`` (default ``/gyrocompass_node``), fetched from its parameter
+services once it is seen, go into the bag as the ``gyrocompass_sim.config`` metadata record.
+
+The bag flushes its chunk in progress at least every ``flush_interval_s`` (of log time, and on a
+timer when messages stop), so a killed recorder loses at most that; SIGINT and SIGTERM finish
+the bag (summary, footer, metadata.yaml) and exit with status 0.
+
+Example::
+
+    ros2 run gyrocompass_sim recorder_node --ros-args -p output:=runs/demo \\
+        -p split.max_duration_s:=600.0
+"""
+
+from __future__ import annotations
+
+import datetime
+import functools
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.signals import SignalHandlerOptions
+
+from gyrocompass_sim import topics as topic_names
+from gyrocompass_sim.bag import qos as qos_mod
+from gyrocompass_sim.bag.errors import BagError
+from gyrocompass_sim.bag.reader import message_class
+from gyrocompass_sim.bag.writer import BagWriter, nanoseconds
+
+NODE_NAME = 'recorder_node'
+DEFAULT_TOPICS = (topic_names.HEADING, topic_names.IMU, topic_names.STATE,
+                  topic_names.STABILITY, topic_names.NMEA, topic_names.MOTION,
+                  topic_names.DIAGNOSTICS)
+DEFAULT_PREFIXES = ('/gyrocompass/',)
+QOS_CHOICES = ('reliable', 'sensor_data')
+# Deep enough that a burst from an unpaced publisher waits in the queue rather than being lost.
+SUBSCRIPTION_DEPTH = 1000
+# Parameters every rclpy node has: not part of the simulation's configuration.
+ROS_OWN_PARAMETERS = frozenset(('use_sim_time', 'start_type_description_service'))
+_MAX_SPLIT_BYTES = 2**62
+# How long a stop signal may wait for the executor to return to Python.
+_SIGNAL_LATENCY_S = 0.1
+
+
+class ParameterError(ValueError):
+    """A parameter value the node cannot run with (one line)."""
+
+
+def _default_output() -> str:
+    # As ros2 bag record: rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory.
+    return datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+
+
+class RecorderNode(Node):
+    """Subscribes raw to the configured topics and writes what arrives into a bag."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.declare_parameter('topics', list(DEFAULT_TOPICS), ParameterDescriptor(
+            description='Topics to record (absolute names); each is subscribed once a '
+                        'publisher of it appears.'))
+        self.declare_parameter('discover_prefixes', list(DEFAULT_PREFIXES), ParameterDescriptor(
+            description='Also record every topic whose name starts with one of these '
+                        "prefixes (an empty string disables an entry; [''] disables all)."))
+        self.declare_parameter('output', '', ParameterDescriptor(
+            description='Bag directory to create; must not exist or be empty. Default: '
+                        'rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory.'))
+        self.declare_parameter('split.max_bytes', 0, ParameterDescriptor(
+            description='Start a new file once the current one holds this many bytes '
+                        '(0: never) [bytes].',
+            integer_range=[IntegerRange(from_value=0, to_value=_MAX_SPLIT_BYTES, step=1)]))
+        self.declare_parameter('split.max_duration_s', 0.0, ParameterDescriptor(
+            description='Start a new file once the current one spans this much log time '
+                        '(0: never) [s].',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]))
+        self.declare_parameter('flush_interval_s', 1.0, ParameterDescriptor(
+            description='End the chunk in progress at least this often; a killed recorder '
+                        'loses at most this much [s].',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0, step=0.0)]))
+        self.declare_parameter('discovery_period_s', 0.5, ParameterDescriptor(
+            description='How often the graph is polled for new topics and publishers [s].',
+            floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)]))
+        self.declare_parameter('qos', 'reliable', ParameterDescriptor(
+            description="Requested reliability: 'reliable' (best effort only for topics whose "
+                        "publishers are not all reliable) or 'sensor_data' (always best "
+                        'effort).',
+            additional_constraints="one of 'reliable', 'sensor_data'"))
+        self.declare_parameter('config_node', '/gyrocompass_node', ParameterDescriptor(
+            description="Node whose parameters are stored in the bag as the simulation's "
+                        "configuration ('' for none)."))
+
+        def value(name: str) -> Any:
+            return self.get_parameter(name).value
+
+        self._wanted = {self._absolute(t) for t in value('topics') if t}
+        self._prefixes = tuple(p for p in value('discover_prefixes') if p)
+        qos_name = value('qos')
+        if qos_name not in QOS_CHOICES:
+            raise ParameterError(f'parameter qos is {qos_name!r}, not one of {QOS_CHOICES}')
+        self._prefer_reliable = qos_name == 'reliable'
+        output = Path(value('output') or _default_output())
+        self._config_node = value('config_node').rstrip('/')
+        self.writer = BagWriter(
+            output, split_max_bytes=int(value('split.max_bytes')),
+            split_max_duration_ns=nanoseconds(value('split.max_duration_s')),
+            flush_interval_ns=nanoseconds(value('flush_interval_s')))
+        self._recorded: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        self._config_state = 'waiting' if self._config_node else 'none'
+        self._config_clients: tuple[Any, Any] | None = None
+        self._now_ns = self.get_clock().now
+        self._discover()
+        self._poll_timer = self.create_timer(
+            min(value('discovery_period_s'), value('flush_interval_s') / 2), self._on_timer)
+        self.get_logger().info(f'recording to {output} (topics {sorted(self._wanted)}, '
+                               f'prefixes {list(self._prefixes)})')
+
+    @staticmethod
+    def _absolute(name: str) -> str:
+        return name if name.startswith('/') else '/' + name
+
+    # --- graph discovery ------------------------------------------------------------------
+
+    def _on_timer(self) -> None:
+        self.writer.flush_if_due(self._now_ns().nanoseconds)
+        self._discover()
+        if self._config_state == 'waiting':
+            self._request_config()
+
+    def _selected(self, name: str) -> bool:
+        return name in self._wanted or any(name.startswith(p) for p in self._prefixes)
+
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self._recorded or name in self._skipped or not self._selected(name):
+                continue
+            if len(types) != 1:
+                self.get_logger().warning(f'not recording {name}: it has several types {types}')
+                self._skipped.add(name)
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                continue  # only subscribers so far; the QoS to match is not known yet
+            self._subscribe(name, types[0], publishers)
+
+    def _subscribe(self, name: str, type_name: str, publishers: list) -> None:
+        offers = [qos_mod.from_rclpy(p.qos_profile) for p in publishers]
+        announced = str(publishers[0].topic_type_hash)
+        try:
+            msg_type = message_class(type_name)
+            self.writer.add_topic(name, type_name, offers,
+                                  type_hash=announced if announced.startswith('RIHS01_')
+                                  and announced != 'RIHS01_' + '0' * 64 else None)
+        except BagError as err:
+            self.get_logger().warning(f'not recording {name}: {err}')
+            self._skipped.add(name)
+            return
+        request = qos_mod.request_for_offers(offers, prefer_reliable=self._prefer_reliable,
+                                             depth=SUBSCRIPTION_DEPTH)
+        self._recorded[name] = self.create_subscription(
+            msg_type, name, functools.partial(self._on_message, name), request, raw=True)
+        self.get_logger().info(f'recording {name} ({type_name}, '
+                               f'{request.reliability.name.lower()})')
+
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        self.writer.write(topic, data, self._now_ns().nanoseconds,
+                          info.get('source_timestamp') or None)
+
+    # --- the simulation's configuration ---------------------------------------------------
+
+    def _request_config(self) -> None:
+        if self._config_clients is None:
+            self._config_clients = (
+                self.create_client(ListParameters, f'{self._config_node}/list_parameters'),
+                self.create_client(GetParameters, f'{self._config_node}/get_parameters'))
+        list_client, _ = self._config_clients
+        if not list_client.service_is_ready():
+            return
+        self._config_state = 'requested'
+        list_client.call_async(ListParameters.Request()).add_done_callback(self._got_names)
+
+    def _got_names(self, future: Any) -> None:
+        response = future.result()
+        if response is None:
+            self._config_state = 'waiting'
+            return
+        names = sorted(n for n in response.result.names if n not in ROS_OWN_PARAMETERS)
+        _, get_client = self._config_clients
+        get_client.call_async(GetParameters.Request(names=names)).add_done_callback(
+            functools.partial(self._got_values, names))
+
+    def _got_values(self, names: list[str], future: Any) -> None:
+        response = future.result()
+        if response is None or len(response.values) != len(names):
+            self._config_state = 'waiting'
+            return
+        config = {}
+        for name, value in zip(names, response.values):
+            if value.type == ParameterType.PARAMETER_NOT_SET:
+                continue
+            plain = parameter_value_to_python(value)
+            config[name] = plain.tolist() if hasattr(plain, 'tolist') else (
+                list(plain) if isinstance(plain, tuple) else plain)
+        if self.writer.closed:
+            return
+        self.writer.set_config(config)
+        self._config_state = 'stored'
+        self.get_logger().info(f'stored {len(config)} parameters of {self._config_node}')
+
+    # --- end ------------------------------------------------------------------------------
+
+    def close_bag(self) -> None:
+        """Finish the bag: summary, footer, metadata.yaml."""
+        if self.writer.closed:
+            return
+        meta = self.writer.close()
+        self.get_logger().info(f'wrote {meta.message_count} messages on '
+                               f'{sum(1 for t in meta.topics if t.message_count)} topics to '
+                               f'{self.writer.bag_dir} ({len(meta.files)} file(s))')
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM only set a flag, checked between callbacks.
+
+    rclpy's own handlers would raise KeyboardInterrupt wherever the main thread is, possibly
+    halfway through writing a message into the chunk in progress.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        for number in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(number, self._handle)
+
+    def _handle(self, number: int, frame: object) -> None:
+        self.requested = True
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run gyrocompass_sim recorder_node``."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _StopRequest()
+    # rclpy's EventsExecutor (rclpy 7.1) never returns from spin() on SIGINT/SIGTERM and its
+    # spin_once() fails, so the single-threaded executor is used.
+    executor = SingleThreadedExecutor()
+    node = None
+    status = 0
+    try:
+        node = RecorderNode()
+        executor.add_node(node)
+        while not stop.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=_SIGNAL_LATENCY_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (BagError, ParameterError, OSError) as err:
+        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
+        status = 2
+    except Exception as err:  # noqa: BLE001 - rclpy's parameter exceptions among others
+        message = str(err).strip().splitlines()
+        print(f'{NODE_NAME}: error: {message[0] if message else type(err).__name__}',
+              file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            try:
+                node.close_bag()
+            except (BagError, OSError) as err:
+                print(f'{NODE_NAME}: error: cannot finish the bag: {err}', file=sys.stderr)
+                status = 1
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())
