@@ -77,6 +77,7 @@ class Scenario:
     frame_id: str
     epoch_s: float
     qos: str
+    wait_for_subscribers: int
     start: ShipState
     segments: tuple
     gyro: GyroConfig
@@ -152,7 +153,7 @@ def scenario_from_parameters(values: dict, earth: Earth = EARTH) -> Scenario:
     scenario = Scenario(
         model=v['model'], publish_rate_hz=v['publish_rate_hz'], real_time_factor=v['real_time_factor'],
         duration_s=v['duration_s'], seed=v['seed'], frame_id=v['frame_id'], epoch_s=v['epoch_s'],
-        qos=v['qos'], start=start, segments=segments,
+        qos=v['qos'], wait_for_subscribers=v['wait_for_subscribers'], start=start, segments=segments,
         gyro=GyroConfig(Damping(v['gyro.damping_b1'], v['gyro.damping_b2']),
                         math.radians(v['gyro.initial_azimuth_error_deg']),
                         math.radians(v['gyro.initial_tilt_beta_deg']),

@@ -21,14 +21,17 @@ from rosgraph_msgs.msg import Clock
 
 from gyrocompass_sim import params, topics
 from gyrocompass_sim.messages import MessageFactory, to_time
-from gyrocompass_sim.nodes.qos import PACING_SAMPLES, topic_qos
-from gyrocompass_sim.nodes.ros_parameters import declare_and_read
+from gyrocompass_sim.nodes.qos import PACING_SAMPLES, topic_qos, use_fast_heartbeat
+from gyrocompass_sim.nodes.ros_parameters import declare_and_read, ros_init_error
 from gyrocompass_sim.nmea import UdpSender
 from gyrocompass_sim.scenario import Scenario, scenario_from_parameters
 from gyrocompass_sim.simulator import SimulationDiverged, Simulator
 
 NODE_NAME = 'gyrocompass_node'
 RUNTIME_PARAMETERS = ('real_time_factor',)  # the rest define the run and are read-only
+ACK_TIMEOUT_S = 2.0
+MATCH_TIMEOUT_S = 30.0
+ACK_TIMEOUT_AFTER_STALL_S = 0.05
 
 
 class GyrocompassNode(Node):
@@ -62,6 +65,7 @@ class GyrocompassNode(Node):
         self.simulator = Simulator(s)
         self.factory = MessageFactory(s, self.epoch_ns)
         self.published = {name: 0 for name in self.pubs}
+        self._ack_timeout_s = ACK_TIMEOUT_S
         self.get_logger().info(
             f'model {s.model}, {s.publish_rate_hz:g} Hz, real_time_factor {s.real_time_factor:g}, '
             f'duration {s.duration_s:g} s, {len(s.segments)} manoeuvre segment(s), config {s.config_hash()[:12]}')
@@ -86,6 +90,7 @@ class GyrocompassNode(Node):
         The executor is spun while waiting for a sample's time, so parameter services
         are answered between samples without a second thread.
         """
+        self._wait_for_matching(executor)
         wall0 = time.monotonic()
         sim_t0 = 0.0
         rtf = self.real_time_factor
@@ -120,10 +125,41 @@ class GyrocompassNode(Node):
                     self.udp.send(msg.data)
         self._wait_for_subscribers()
 
+    def _wait_for_matching(self, executor) -> None:
+        """Hold the first sample until ``wait_for_subscribers`` subscribers have matched."""
+        wanted = self.scenario.wait_for_subscribers
+        deadline = time.monotonic() + MATCH_TIMEOUT_S
+        while self.context.ok() and self.pubs[topics.STATE].get_subscription_count() < wanted:
+            if time.monotonic() > deadline:
+                self.get_logger().warning(f'only {self.pubs[topics.STATE].get_subscription_count()} of '
+                                          f'{wanted} subscribers after {MATCH_TIMEOUT_S:g} s; starting anyway')
+                return
+            executor.spin_once(timeout_sec=0.05)
+
     def _wait_for_subscribers(self) -> None:
-        if self.reliable:
-            for pub in self.pubs.values():
-                pub.wait_for_all_acked(Duration(seconds=5))
+        """Wait until reliable subscribers hold everything sent, so none is outrun.
+
+        A subscriber that stops acknowledging must not stall the run: after the first
+        timeout the wait shrinks to a token one, and that subscriber may lose messages.
+        """
+        if not self.reliable:
+            return
+        deadline = time.monotonic() + self._ack_timeout_s
+        for pub in self.pubs.values():
+            left = max(deadline - time.monotonic(), 0.0)
+            try:
+                acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            except RCLError:
+                if not self.context.ok():
+                    return
+                raise
+            if not acked:
+                if self._ack_timeout_s > ACK_TIMEOUT_AFTER_STALL_S:
+                    self.get_logger().warning(
+                        f'a subscriber of {pub.topic_name} did not acknowledge within {self._ack_timeout_s:g} s; '
+                        'no longer waiting for it (it may lose messages)')
+                    self._ack_timeout_s = ACK_TIMEOUT_AFTER_STALL_S
+                return
 
     def destroy_node(self):
         if self.udp is not None:
@@ -138,7 +174,12 @@ def _import(dotted: str):
 
 def main(args=None) -> int:
     """Entry point of ``ros2 run gyrocompass_sim gyrocompass_node``."""
-    rclpy.init(args=args)
+    use_fast_heartbeat()
+    try:
+        rclpy.init(args=args)
+    except RCLError as err:  # e.g. a --params-file that does not exist or does not parse
+        print(f'{NODE_NAME}: error: {ros_init_error(err)}', file=sys.stderr)
+        return 2
     node = None
     executor = SingleThreadedExecutor()
     status = 0

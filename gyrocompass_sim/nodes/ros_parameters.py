@@ -59,3 +59,9 @@ def _plain(value):
     if isinstance(value, tuple):
         return list(value)
     return value
+
+
+def ros_init_error(err: Exception) -> str:
+    """rcl's complaint about the command line, shortened to its first clause."""
+    text = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return text.split(', at /')[0].replace('failed to initialize rcl: ', '')
