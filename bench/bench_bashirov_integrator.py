@@ -9,7 +9,8 @@ The baseline: scipy's solve_ivp(method='DOP853') with a Python right-hand side (
 module, the same formulas) and dense output at the same 10 Hz times, on the same problem
 and tolerances, for a shortened interval (the first 120 s), scaled up to the period by
 the project's own step counts on the two intervals (the same algorithm takes the same
-steps: both counts on the short interval are reported). Scaling by simulated time instead
+steps: both counts on the short interval are reported). Each wall time is the best of REPEATS runs.
+Scaling by simulated time instead
 would flatter the project: the first minute, with the step size still settling, has
 about twice the step density of the rest.
 """
@@ -31,6 +32,7 @@ RTOL = 1e-10
 BLOCK = 600
 RATE_HZ = 10.0
 BASELINE_INTERVAL_S = 120.0
+REPEATS = 3   # the best of a few runs: the 2 cores are shared, and load only ever slows a run
 
 
 def _python_rhs(system):
@@ -78,16 +80,19 @@ def run() -> dict:
     BashirovModel(params, LATITUDE_RAD, initial, rtol=RTOL).advance(np.array([0.0, 1.0]))
     first_call_s = time.perf_counter() - t0   # numba compile, or loading it from the cache
 
-    wall_s, steps = _run_project(params, initial, period_s)
-    wall_short_s, steps_short = _run_project(params, initial, BASELINE_INTERVAL_S)
+    wall_s, steps = min(_run_project(params, initial, period_s) for _ in range(REPEATS))
+    wall_short_s, steps_short = min(_run_project(params, initial, BASELINE_INTERVAL_S)
+                                    for _ in range(REPEATS))
 
     y0 = initial_state(system, initial)
     atol = RTOL * np.array([1.0, 1.0, system.h, system.h])
     t_eval = np.arange(0.0, BASELINE_INTERVAL_S, 1.0 / RATE_HZ)
-    t0 = time.perf_counter()
-    sol = solve_ivp(_python_rhs(system), (0.0, t_eval[-1]), y0, method='DOP853', rtol=RTOL,
-                    atol=atol, t_eval=t_eval)
-    base_wall_s = time.perf_counter() - t0
+    base_wall_s = math.inf
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        sol = solve_ivp(_python_rhs(system), (0.0, t_eval[-1]), y0, method='DOP853',
+                        rtol=RTOL, atol=atol, t_eval=t_eval)
+        base_wall_s = min(base_wall_s, time.perf_counter() - t0)
     if not sol.success:
         raise RuntimeError(f'baseline failed: {sol.message}')
     # solve_ivp does not report its steps (nfev includes the dense-output stages): count
@@ -125,6 +130,7 @@ def run() -> dict:
         'project_steps_on_baseline_interval': steps_short,
         'project_wall_on_baseline_interval_s': wall_short_s,
         'rtol': RTOL,
+        'repeats': REPEATS,
     }}
 
 

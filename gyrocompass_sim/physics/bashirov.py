@@ -394,6 +394,11 @@ class BashirovModel:
     beta), ``hamiltonian`` (J, eq. (2.3)) and ``heading_error`` (rad, indicated - true =
     -alpha). The same calls give the same bits, and a run split into several calls gives
     the same bits as one call.
+
+    Accuracy: at rtol 1e-10 the slow motion is followed to ~1e-7 rad over a slow period;
+    the ~1e-7-rad nutation that release at rest excites lies below what the error
+    control follows (about one step per nutation period), so it is damped and dephased
+    over the period. rtol 1e-13 (4x the steps) follows the nutation itself.
     """
 
     model_name = 'bashirov'

@@ -25,9 +25,10 @@ import math
 import numpy as np
 
 from . import integrate
-from .bashirov import (EARTH, BashirovInitialConditions, BashirovParameters, BashirovSystem,
-                       Earth, bashirov_system, check_times, hamiltonian, momenta_from_rates,
+from .bashirov import (BashirovInitialConditions, BashirovParameters, BashirovSystem,
+                       bashirov_system, check_times, hamiltonian, momenta_from_rates,
                        published_outputs)
+from .earth import EARTH, Earth
 
 
 def averaged_vector(system: BashirovSystem, nutation_invariant: float = 0.0) -> np.ndarray:

@@ -13,6 +13,12 @@ Time: (4.11) and (5.1) are written in the OCR as C t / p_gamma and 2 p_gamma / C
 averaged equations (4.9)-(4.10) are in tau = t p_gamma / C (2.10), so the period in
 seconds is T = (2 C / p_gamma) int_{n1}^{n2} dn / sqrt(Phi(n)), which is what is
 computed here (and what the simulated trace confirms).
+
+Accuracy, as the tests find it against the full equations (2.4): (5.1) is exact in
+k1/a0 but, like all of sec. 4, drops the inertia of the element, which lengthens the true
+period by B G / (2 h^2) (the slow root of (1.4) linearised; 3.4e-5 for the defaults,
+falling as 1/h^2); (5.19) drops besides the terms of order k1/a0 = h u2 / G (about
+-0.09 % at 60 deg for the defaults, growing with h at fixed G).
 """
 
 from __future__ import annotations
@@ -24,9 +30,10 @@ import numpy as np
 from scipy import integrate as sp_integrate
 from scipy import optimize, special
 
-from .bashirov import EARTH, BashirovParameters, BashirovSystem, Earth, bashirov_system
-from .bashirov_averaged import (nutation_frequency, nutation_invariant,
-                                nutation_term_h1, slow_frequency_omega1)
+from .bashirov import BashirovParameters, BashirovSystem, bashirov_system
+from .bashirov_averaged import (nutation_frequency, nutation_invariant, nutation_term_h1,
+                                slow_frequency_omega1)
+from .earth import EARTH, Earth
 
 _HALF_PI = 0.5 * math.pi
 

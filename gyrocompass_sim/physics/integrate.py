@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 try:
-    from numba import njit
+    from numba import literal_unroll, njit
     from numba.extending import register_jitable
 
     HAVE_NUMBA = True
@@ -41,6 +41,9 @@ except ImportError:  # pragma: no cover - exercised only where numba is missing
 
     def register_jitable(func):
         return func
+
+    def literal_unroll(container):
+        return container
 
 
 MODEL_FULL = 0
@@ -256,10 +259,11 @@ _A_ROWS = (
      (8, 3.56727187455281109270669543021e-1), (12, -1.39902416515901462129418009734e-3),
      (13, 2.9475147891527723389556272149), (14, -9.15095847217987001081870187138)),
 )
-# Flattened for the kernel: row s uses entries _A_OFF[s] .. _A_OFF[s + 1] - 1.
-_A_OFF = np.cumsum([0] + [len(r) for r in _A_ROWS]).astype(np.int64)
-_A_COL = np.array([j for r in _A_ROWS for j, _ in r], dtype=np.int64)
-_A_VAL = np.array([a for r in _A_ROWS for _, a in r])
+# For the kernel, the rows as tuples of constant (column, coefficient) pairs: numba's
+# literal_unroll then compiles each stage as straight-line code with its coefficients
+# folded in (a third faster than loops over index arrays); plain Python just iterates.
+_ROWS_STEP = _A_ROWS[1:13]       # stages 1..11 and the 8th-order solution (row 12)
+_ROWS_DENSE = _A_ROWS[13:16]
 
 # The 8th-order weights are row 12 of A (the FSAL stage); the two error estimators:
 _E3 = np.zeros(13)
@@ -306,6 +310,12 @@ _D[3, [0, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15]] = [
     -0.43533456590011143754432175058e+2, 0.96324553959188282948394950600e+2,
     -0.39177261675615439165231486172e+2, -0.14972683625798562581422125276e+3]
 
+# Nonzero columns of the error estimators and of the dense-output rows, as constants.
+_E53 = tuple((j, float(_E5[j]), float(_E3[j])) for j in range(13)
+             if _E5[j] != 0.0 or _E3[j] != 0.0)
+_D_COLS = tuple((j, float(_D[0, j]), float(_D[1, j]), float(_D[2, j]), float(_D[3, j]))
+                for j in range(16) if np.any(_D[:, j] != 0.0))
+
 _SAFETY = 0.9
 _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
@@ -325,15 +335,18 @@ N_SLOTS = 8
 
 
 @register_jitable
-def _stage(model, s, y, h, K, ytmp, par):
-    """Stage s: K[s] = f(y + h sum_j A[s, j] K[j])."""
+def _stages(model, y, h, K, ytmp, par, rows, s0):
+    """Stages s0, s0 + 1, ... for the given rows: K[s] = f(y + h sum_j A[s, j] K[j])."""
     n = y.shape[0]
-    for i in range(n):
-        acc = 0.0
-        for k in range(_A_OFF[s], _A_OFF[s + 1]):
-            acc += _A_VAL[k] * K[_A_COL[k], i]
-        ytmp[i] = y[i] + h * acc
-    _rhs(model, ytmp, par, K[s])
+    s = s0
+    for row in literal_unroll(rows):
+        for i in range(n):
+            acc = 0.0
+            for ja in row:
+                acc += ja[1] * K[ja[0], i]
+            ytmp[i] = y[i] + h * acc
+        _rhs(model, ytmp, par, K[s])
+        s += 1
 
 
 @register_jitable
@@ -346,9 +359,9 @@ def _error_norm(K, h, y, y_new, rtol, atol):
         sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
         a5 = 0.0
         a3 = 0.0
-        for j in range(13):
-            a5 += _E5[j] * K[j, i]
-            a3 += _E3[j] * K[j, i]
+        for je in _E53:
+            a5 += je[1] * K[je[0], i]
+            a3 += je[2] * K[je[0], i]
         a5 /= sc
         a3 /= sc
         e5 += a5 * a5
@@ -362,18 +375,26 @@ def _error_norm(K, h, y, y_new, rtol, atol):
 def _make_dense(model, y_old, y, f_old, f_new, h, K, F, ytmp, par):
     """The 7th-order interpolant of the step y_old -> y (3 extra stages)."""
     n = y.shape[0]
-    for s in range(13, 16):
-        _stage(model, s, y_old, h, K, ytmp, par)
+    _stages(model, y_old, h, K, ytmp, par, _ROWS_DENSE, 13)
     for i in range(n):
         dy = y[i] - y_old[i]
         F[0, i] = dy
         F[1, i] = h * f_old[i] - dy
         F[2, i] = 2.0 * dy - h * (f_new[i] + f_old[i])
-        for r in range(4):
-            acc = 0.0
-            for j in range(16):
-                acc += _D[r, j] * K[j, i]
-            F[3 + r, i] = h * acc
+        d0 = 0.0
+        d1 = 0.0
+        d2 = 0.0
+        d3 = 0.0
+        for jd in _D_COLS:
+            k = K[jd[0], i]
+            d0 += jd[1] * k
+            d1 += jd[2] * k
+            d2 += jd[3] * k
+            d3 += jd[4] * k
+        F[3, i] = h * d0
+        F[4, i] = h * d1
+        F[5, i] = h * d2
+        F[6, i] = h * d3
 
 
 @register_jitable
@@ -479,14 +500,8 @@ def _dop853_advance(model, par, t_eval, rtol, atol, max_step, max_steps,
             h = h_abs
             for k in range(n):
                 K[0, k] = f[k]
-            for s in range(1, 12):
-                _stage(model, s, y, h, K, ytmp, par)
-            for k in range(n):
-                acc = 0.0
-                for kk in range(_A_OFF[12], _A_OFF[13]):
-                    acc += _A_VAL[kk] * K[_A_COL[kk], k]
-                ytmp[k] = y[k] + h * acc
-            _rhs(model, ytmp, par, K[12])
+            # stages 1..11, then the solution ytmp and its f in K[12] (FSAL)
+            _stages(model, y, h, K, ytmp, par, _ROWS_STEP, 1)
             st[S_NFEV] += 12.0
             err = _error_norm(K, h, y, ytmp, rtol, atol)
             if err < 1.0:

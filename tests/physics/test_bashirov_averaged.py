@@ -65,7 +65,8 @@ def test_omega1_of_4_5_is_the_derivative_of_k0(n):
     d = 1e-6
 
     def K0(j1):
-        return J2 * s.C * math.sqrt((1 - j1 ** 2) / (s.I1 * (s.A3 + s.I3 + (s.I2 - s.I3) * j1 ** 2)))
+        B = s.A3 + s.I3 + (s.I2 - s.I3) * j1 ** 2
+        return J2 * s.C * math.sqrt((1 - j1 ** 2) / (s.I1 * B))
 
     omega1 = s.h / s.C * (K0(J1 + d) - K0(J1 - d)) / (2 * d)
     assert slow_frequency_omega1(n, N_BIG, s) == pytest.approx(omega1, rel=1e-7)

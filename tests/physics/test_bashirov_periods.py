@@ -14,9 +14,8 @@ from gyrocompass_sim.physics import integrate
 from gyrocompass_sim.physics.bashirov import (BashirovInitialConditions, BashirovModel,
                                               BashirovParameters, bashirov_system,
                                               momenta_from_rates)
-from gyrocompass_sim.physics.bashirov_averaged import (BashirovAveragedModel, averaged_vector,
-                                                       first_integral, nutation_invariant,
-                                                       reconstruct)
+from gyrocompass_sim.physics.bashirov_averaged import (BashirovAveragedModel, first_integral,
+                                                       nutation_invariant, reconstruct)
 from gyrocompass_sim.physics.bashirov_periods import (
     SlowMotionSummary, azimuth_amplitude, equilibria, nutation_correction_h1,
     nutation_frequency_from_trace, phi_function, slow_motion_case, slow_motion_summary,
