@@ -13,6 +13,7 @@ stability checks plug in beside it with the same signature (see
 from __future__ import annotations
 
 import collections
+import functools
 from typing import Any, Callable, Iterable, Sequence
 
 from gyrocompass_sim.bag import metadata as metadata_mod
@@ -64,6 +65,42 @@ class EmbeddedDecoder:
         reader = CdrReader(data)
         message = self._read_complex_type(self._root, self._msgdefs, reader, self._classes)
         return message, reader.decoded_bytes()
+
+    def canonical(self, data: bytes) -> bytes:
+        """``data`` with every alignment padding byte (and any trailing byte) set to zero.
+
+        rclpy's serializer (Fast CDR) leaves padding bytes uninitialised, so two serializations
+        of one message can differ there; their canonical forms do not.
+        """
+        reader = _padding_recorder_class()(data)
+        self._read_complex_type(self._root, self._msgdefs, reader, self._classes)
+        out = bytearray(data)
+        for start, end in reader.padding:
+            out[start:end] = bytes(end - start)
+        out[reader.decoded_bytes():] = bytes(len(out) - reader.decoded_bytes())
+        return bytes(out)
+
+
+@functools.lru_cache(maxsize=1)
+def _padding_recorder_class() -> type:
+    from mcap_ros2._cdr import CdrReader
+
+    class PaddingRecorder(CdrReader):
+        """A CdrReader that notes the byte ranges it skips to align a value."""
+
+        __slots__ = ('padding',)
+
+        def __init__(self, data: bytes) -> None:
+            super().__init__(data)
+            self.padding: list[tuple[int, int]] = []
+
+        def _align(self, size: int) -> None:
+            start = self.offset
+            super()._align(size)
+            if self.offset > start:
+                self.padding.append((start, self.offset))
+
+    return PaddingRecorder
 
 
 def _limited(problems: dict[str, list[str]], counts: dict[str, int]) -> list[str]:

@@ -7,6 +7,7 @@ its summary (as ``ros2 bag info`` does with a bare file).
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import importlib
 from pathlib import Path
@@ -101,10 +102,19 @@ class BagReader:
             elif self.path.is_file():
                 file = McapFile(self.path)
                 self.files.append(file)
+                self.metadata = metadata_from_summary(file)
+                # As rosbag2_storage_mcap reads a file alone: counts and times from the
+                # statistics (the record describes the whole bag as of this file's close), the
+                # rest from the rosbag2 record.
                 record = file.metadata_records().get(ROSBAG2_RECORD_NAME, {})
                 text = record.get('serialized_metadata')
-                self.metadata = (metadata_mod.loads(text, f'{self.path} (rosbag2 record)')
-                                 if text else metadata_from_summary(file))
+                if text:
+                    embedded = metadata_mod.loads(text, f'{self.path} (rosbag2 record)')
+                    self.metadata = dataclasses.replace(
+                        self.metadata, version=embedded.version,
+                        ros_distro=embedded.ros_distro, custom_data=embedded.custom_data,
+                        compression_format=embedded.compression_format,
+                        compression_mode=embedded.compression_mode)
             else:
                 raise BagError(f'{self.path} does not exist')
             self.records = self.files[0].metadata_records()
