@@ -201,12 +201,16 @@ def read_parameter_file(path, node_name: str = 'gyrocompass_node') -> dict:
         raise ScenarioFileError(f'{path} is not valid YAML: {first}') from None
     if not isinstance(tree, dict):
         raise ScenarioFileError(f'{path}: expected a mapping of node names to ros__parameters')
-    merged = {}
+    merged, found = {}, False
     for key in ('/**', '**', node_name.lstrip('/'), '/' + node_name.lstrip('/')):
         section = tree.get(key)
-        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
-            merged.update(flatten(section['ros__parameters']))
-    if not merged and not any(isinstance(s, dict) and 'ros__parameters' in s for s in tree.values()):
+        if isinstance(section, dict) and 'ros__parameters' in section:
+            found = True
+            values = section['ros__parameters'] or {}
+            if not isinstance(values, dict):
+                raise ScenarioFileError(f'{path}: {key}.ros__parameters must be a mapping')
+            merged.update(flatten(values))
+    if not found:
         raise ScenarioFileError(f'{path}: no ros__parameters section for {node_name} or /**')
     return merged
 
