@@ -61,6 +61,38 @@ class NmeaSettings:
     udp_port: int
 
 
+@dataclass(frozen=True)
+class NonlinearConfig:
+    """The gyrocompass of Bashirov (1983): its physical parameters, start and tolerance.
+
+    ``parameters`` is a physics.bashirov.BashirovParameters; ``initial`` a
+    BashirovInitialConditions (azimuth positive east, as Bashirov's module takes it).
+    """
+
+    parameters: object
+    initial: object
+    rtol: float
+
+
+BASHIROV_FIELDS = ('rotor_polar_inertia_kgm2', 'rotor_equatorial_inertia_kgm2', 'rotor_speed_rpm',
+                   'casing_inertia_kgm2', 'gimbal_inertia_kgm2', 'mass_kg', 'pendulum_offset_m')
+
+
+def _nonlinear(v: dict) -> NonlinearConfig:
+    """The nonlinear model's configuration; imported only when a run needs it (numba)."""
+    from gyrocompass_sim.physics.bashirov import BashirovInitialConditions, BashirovParameters
+    try:
+        parameters = BashirovParameters(**{f: v[f'bashirov.{f}'] for f in BASHIROV_FIELDS})
+        # gyro.initial_azimuth_error_deg is the heading error, indicated - true, for every
+        # model; the spin axis then points that far west of the meridian (Bashirov's alpha).
+        initial = BashirovInitialConditions(azimuth_rad=-math.radians(v['gyro.initial_azimuth_error_deg']),
+                                            tilt_rad=math.radians(v['gyro.initial_tilt_beta_deg']),
+                                            nutation='excited' if v['bashirov.nutation'] == 'excited' else 'none')
+    except ValueError as err:
+        raise ConfigError(f'parameter {err}') from None
+    return NonlinearConfig(parameters, initial, v['bashirov.rtol'])
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """Everything one run needs, validated, in SI units.
@@ -83,6 +115,7 @@ class Scenario:
     gyro: GyroConfig
     noise: NoiseConfig
     nmea: NmeaSettings
+    nonlinear: NonlinearConfig | None
     route: Route
     earth: Earth
     parameters: tuple
@@ -162,6 +195,7 @@ def scenario_from_parameters(values: dict, earth: Earth = EARTH) -> Scenario:
         noise=NoiseConfig(math.radians(v['noise.heading_stddev_deg']), math.radians(v['noise.bias_stddev_deg']),
                           v['noise.bias_correlation_time_s'], math.radians(v['noise.quantization_deg'])),
         nmea=NmeaSettings(v['nmea.rate_hz'], v['nmea.talker_id'], v['nmea.udp_host'], v['nmea.udp_port']),
+        nonlinear=_nonlinear(v) if v['model'] != 'koshlyakov' else None,
         route=route, earth=earth,
         parameters=tuple(sorted((k, list(x) if isinstance(x, tuple) else x) for k, x in v.items())),
     )

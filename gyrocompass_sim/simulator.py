@@ -97,15 +97,7 @@ class Simulator:
         self.nu = self.earth.schuler_frequency_rad_s
         self.noise = HeadingNoise(scenario.noise, self.dt_s, scenario.seed)
         self._next_k = 0
-        first = self.route.planned[0]
-        g = self.earth.gravity_mps2
-        big_v0 = float(motion.eastward_inertial_speed(first.start.latitude_rad,
-                                                      first.kinematics(0.0).v_east_mps, self.earth))
-        gyro = scenario.gyro
-        x0 = koshlyakov.initial_state(gyro.initial_alpha_rad, gyro.initial_beta_rad, gyro.initial_gamma_rad,
-                                      big_v0, g)
-        self._amplitude0 = float(koshlyakov.deviation_amplitude_rad(x0[:, None], big_v0, self.nu)[0])
-        self.integrator = KoshlyakovIntegrator(self.route, gyro.damping, x0, scenario.end_time_s, self.earth)
+        self.gyro = KoshlyakovGyro(scenario) if scenario.model == 'koshlyakov' else NonlinearGyro(scenario)
 
     @property
     def sample_count(self) -> float:
@@ -132,39 +124,66 @@ class Simulator:
         return self._block(planned, ks, t)
 
     def _block(self, planned: motion.PlannedSegment, ks: np.ndarray, t: np.ndarray) -> SampleBlock:
+        kin = planned.kinematics(t - planned.start_time_s)
+        g = self.gyro.sample(planned, kin, t)
+        alpha_star_rate = motion.speed_deviation_rate(g['latitude_rad'], kin.v_north_mps, kin.v_east_mps,
+                                                      kin.dv_north_mps2, kin.dv_east_mps2, self.earth)
+        indicated = wrap_2pi(kin.heading_rad + g['speed_deviation_rad'] + g['alpha_rad'])
+        return SampleBlock(
+            sequence=ks, t_s=t, segment_index=planned.index, segment_kind=planned.segment.kind,
+            segment_time_s=t - planned.start_time_s, latitude_rad=g['latitude_rad'],
+            longitude_rad=wrap_pi(g['longitude_rad']), true_heading_rad=kin.heading_rad, speed_mps=kin.speed_mps,
+            v_north_mps=kin.v_north_mps, v_east_mps=kin.v_east_mps, rate_of_turn_rad_s=kin.rate_of_turn_rad_s,
+            acceleration_mps2=kin.acceleration_mps2, speed_deviation_rad=g['speed_deviation_rad'],
+            eastward_speed_mps=g['eastward_speed_mps'], omega_rad_s=g['omega_rad_s'], alpha_rad=g['alpha_rad'],
+            beta_rad=g['beta_rad'], gamma_rad=g['gamma_rad'], alpha1_mps=g['alpha1_mps'],
+            delta1_mps=g['delta1_mps'], alpha_rate_rad_s=g['alpha_rate_rad_s'], beta_rate_rad_s=g['beta_rate_rad_s'],
+            p_alpha=g['p_alpha'], p_beta=g['p_beta'], hamiltonian_j=g['hamiltonian_j'],
+            indicated_heading_rad=indicated, heading_error_rad=wrap_pi(indicated - kin.heading_rad),
+            published_heading_rad=self.noise.apply(indicated), heading_variance_rad2=self.noise.variance_rad2,
+            indicated_rate_of_turn_rad_s=kin.rate_of_turn_rad_s + alpha_star_rate + g['alpha_rate_rad_s'],
+            status=g['status'],
+        )
+
+
+class KoshlyakovGyro:
+    """The gyrohorizon-compass of Koshlyakov (1962) along the route: eqs. (1.3)-(1.7)."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.earth = scenario.earth
+        self.nu = self.earth.schuler_frequency_rad_s
+        first = scenario.route.planned[0]
+        big_v0 = float(motion.eastward_inertial_speed(first.start.latitude_rad,
+                                                      first.kinematics(0.0).v_east_mps, self.earth))
+        gyro = scenario.gyro
+        x0 = koshlyakov.initial_state(gyro.initial_alpha_rad, gyro.initial_beta_rad, gyro.initial_gamma_rad,
+                                      big_v0, self.earth.gravity_mps2)
+        self._amplitude0 = float(koshlyakov.deviation_amplitude_rad(x0[:, None], big_v0, self.nu)[0])
+        self.integrator = KoshlyakovIntegrator(scenario.route, gyro.damping, x0, scenario.end_time_s, self.earth)
+
+    def sample(self, planned: motion.PlannedSegment, kin: motion.Kinematics, t: np.ndarray) -> dict:
+        """The compass's quantities at times ``t`` of one segment, arrays of shape (n,)."""
         earth = self.earth
-        tau = t - planned.start_time_s
-        kin = planned.kinematics(tau)
         y = self.integrator.states_at(t)
-        x, lat, lon = y[:4], y[4], y[5]
+        x, lat = y[:4], y[4]
         big_v = motion.eastward_inertial_speed(lat, kin.v_east_mps, earth)
-        alpha_star = kin.v_north_mps / big_v
         omega = motion.omega_rad_s(lat, kin.v_north_mps, kin.v_east_mps, kin.dv_north_mps2, kin.dv_east_mps2,
                                    earth)
-        alpha_star_rate = motion.speed_deviation_rate(lat, kin.v_north_mps, kin.v_east_mps, kin.dv_north_mps2,
-                                                      kin.dv_east_mps2, earth)
         ang = koshlyakov.angles(x, big_v, earth.gravity_mps2)
         # alpha = alpha1 / V, so alpha' = (alpha1' - alpha V') / V with alpha1' = P + Omega delta1.
         dbig_v = -earth.rotation_rate_rad_s * np.sin(lat) * kin.v_north_mps + kin.dv_east_mps2
-        alpha_rate = (x[1] + omega * x[2] - ang.alpha * dbig_v) / big_v
-        beta_rate = (-x[0] / earth.radius_m + omega * x[3] / earth.gravity_mps2)
-        indicated = wrap_2pi(kin.heading_rad + alpha_star + ang.alpha)
-        status = self._status(planned, x, big_v, omega, t)
         nan = np.full(t.size, math.nan)
-        return SampleBlock(
-            sequence=ks, t_s=t, segment_index=planned.index, segment_kind=planned.segment.kind,
-            segment_time_s=tau, latitude_rad=lat, longitude_rad=wrap_pi(lon),
-            true_heading_rad=kin.heading_rad, speed_mps=kin.speed_mps, v_north_mps=kin.v_north_mps,
-            v_east_mps=kin.v_east_mps, rate_of_turn_rad_s=kin.rate_of_turn_rad_s,
-            acceleration_mps2=kin.acceleration_mps2, speed_deviation_rad=alpha_star, eastward_speed_mps=big_v,
-            omega_rad_s=omega, alpha_rad=ang.alpha, beta_rad=ang.beta, gamma_rad=ang.gamma,
-            alpha1_mps=x[0], delta1_mps=x[2], alpha_rate_rad_s=alpha_rate, beta_rate_rad_s=beta_rate,
-            p_alpha=nan, p_beta=nan, hamiltonian_j=nan,
-            indicated_heading_rad=indicated, heading_error_rad=wrap_pi(indicated - kin.heading_rad),
-            published_heading_rad=self.noise.apply(indicated), heading_variance_rad2=self.noise.variance_rad2,
-            indicated_rate_of_turn_rad_s=kin.rate_of_turn_rad_s + alpha_star_rate + alpha_rate,
-            status=status,
-        )
+        return {
+            'latitude_rad': lat, 'longitude_rad': y[5], 'eastward_speed_mps': big_v, 'omega_rad_s': omega,
+            'speed_deviation_rad': kin.v_north_mps / big_v,
+            'alpha_rad': ang.alpha, 'beta_rad': ang.beta, 'gamma_rad': ang.gamma,
+            'alpha1_mps': x[0], 'delta1_mps': x[2],
+            'alpha_rate_rad_s': (x[1] + omega * x[2] - ang.alpha * dbig_v) / big_v,
+            'beta_rate_rad_s': -x[0] / earth.radius_m + omega * x[3] / earth.gravity_mps2,
+            'p_alpha': nan, 'p_beta': nan, 'hamiltonian_j': nan,
+            'status': self._status(planned, x, big_v, omega, t),
+        }
 
     def _status(self, planned, x, big_v, omega, t) -> np.ndarray:
         amplitude = koshlyakov.deviation_amplitude_rad(x, big_v, self.nu)
@@ -181,3 +200,42 @@ class Simulator:
             # Off a turn Omega is (nearly) constant and the frozen-time verdict (2.3) is the verdict.
             status = np.where(np.abs(omega) >= self.nu, UNSTABLE, status)
         return status.astype(np.uint8)
+
+
+class NonlinearGyro:
+    """The gimbaled gyrocompass of Bashirov (1983) on a fixed base: the full (2.4) or the averaged (4.9)-(4.12).
+
+    Published in the same terms as the linear model: alpha is the heading error the
+    spin axis makes (Bashirov's alpha, positive west: heading = true + alpha); gamma,
+    alpha1 and delta1 have no counterpart and are NaN.
+    """
+
+    def __init__(self, scenario: Scenario):
+        from gyrocompass_sim.physics.bashirov import BashirovModel
+        from gyrocompass_sim.physics.bashirov_averaged import BashirovAveragedModel
+        cls = BashirovModel if scenario.model == 'bashirov' else BashirovAveragedModel
+        nl = scenario.nonlinear
+        self.scenario = scenario
+        self.earth = scenario.earth
+        self.latitude_rad = scenario.start.latitude_rad
+        self.model = cls(nl.parameters, self.latitude_rad, nl.initial, scenario.earth, rtol=nl.rtol)
+        # The swing is undamped; its amplitude is judged against the small-amplitude frequency.
+        self.slow_frequency_rad_s = self.model.system.small_amplitude_slow_frequency
+
+    def sample(self, planned: motion.PlannedSegment, kin: motion.Kinematics, t: np.ndarray) -> dict:
+        out = self.model.advance(t)
+        earth = self.earth
+        lat = np.full(t.size, self.latitude_rad)
+        nan = np.full(t.size, math.nan)
+        alpha, alpha_rate = out['heading_error'], -out['alpha_rate']
+        amplitude = np.hypot(alpha, alpha_rate / self.slow_frequency_rad_s)
+        status = np.where(amplitude <= self.scenario.gyro.settled_amplitude_rad, SETTLED, SETTLING)
+        return {
+            'latitude_rad': lat, 'longitude_rad': np.full(t.size, self.scenario.start.longitude_rad),
+            'eastward_speed_mps': motion.eastward_inertial_speed(lat, 0.0, earth),
+            'omega_rad_s': earth.rotation_rate_rad_s * np.sin(lat), 'speed_deviation_rad': np.zeros(t.size),
+            'alpha_rad': alpha, 'beta_rad': out['beta'], 'gamma_rad': nan, 'alpha1_mps': nan, 'delta1_mps': nan,
+            'alpha_rate_rad_s': alpha_rate, 'beta_rate_rad_s': out['beta_rate'],
+            'p_alpha': -out['p_alpha'], 'p_beta': out['p_beta'], 'hamiltonian_j': out['hamiltonian'],
+            'status': status.astype(np.uint8),
+        }

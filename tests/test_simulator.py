@@ -127,3 +127,18 @@ def test_a_diverging_run_stops_with_a_clear_message():
               'maneuvers.kinds': ['accelerate'], 'maneuvers.durations_s': [300.0], 'maneuvers.speeds_kn': [100.0]}
     with pytest.raises(SimulationDiverged, match=r'segment 0 \(accelerate\).*no longer holds'):
         list(Simulator(scenario_from_parameters(values)))
+
+
+@pytest.mark.parametrize('model', ['bashirov', 'bashirov_averaged'])
+def test_nonlinear_models_publish_the_swing_as_heading_error(model):
+    # Released 60 deg off the meridian, the undamped swing reaches -60 deg half a period later
+    # (Bashirov (1983), sec. 5: the slow motion is a pendulum-like oscillation), and the
+    # published Hamiltonian (2.3) is the one conserved quantity.
+    r = run(**{'model': model, 'gyro.initial_azimuth_error_deg': 60.0, 'duration_s': 6000.0,
+               'publish_rate_hz': 0.5})
+    assert math.degrees(r['heading_error_rad'][0]) == pytest.approx(60.0, abs=1e-9)
+    assert np.allclose(r['heading_error_rad'], wrap_pi(r['alpha_rad']), atol=1e-12)
+    assert math.degrees(r['alpha_rad'].min()) == pytest.approx(-60.0, abs=0.2)
+    assert np.ptp(r['hamiltonian_j']) < 1e-8 * abs(r['hamiltonian_j'][0])
+    assert np.all(np.isnan(r['gamma_rad'])) and np.all(r['speed_deviation_rad'] == 0.0)
+    assert np.all(r['status'] == 0)  # an undamped 60 deg swing never settles

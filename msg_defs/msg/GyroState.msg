@@ -10,7 +10,7 @@ float64 true_heading       # rad, the ship's true heading, 0 = north, clockwise,
 float64 indicated_heading  # rad, the compass reading, 0 = north, clockwise, in [0, 2*pi)
 float64 heading_error      # rad, indicated - true, wrapped to (-pi, pi]; positive = reads high
 float64 speed_deviation    # rad, alpha* of Koshlyakov eq. (1.5), the steady error for the present motion
-float64 alpha              # rad, azimuth of the sensitive element from its equilibrium (koshlyakov: alpha1/V; bashirov: spin-axis azimuth from the meridian, positive east)
+float64 alpha              # rad, azimuth deviation that adds to the heading, heading = true + speed_deviation + alpha (koshlyakov: alpha1/V from the equilibrium; bashirov: spin-axis azimuth from the meridian, positive west, Bashirov's alpha)
 float64 beta               # rad, tilt of the sensitive element about its east axis (koshlyakov: P/g; bashirov: spin-axis elevation)
 float64 gamma              # rad, tilt of the sensitive element about its north axis (koshlyakov: Q/g)
 float64 alpha1             # m/s, Koshlyakov eq. (1.3): alpha1 = V * alpha
