@@ -17,9 +17,9 @@ REQUIREMENTS := requirements/ros.txt requirements/python.txt requirements/constr
 BUILD_INPUTS := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml \
                 package.xml setup.py setup.cfg $(wildcard config/*.yaml config/sweeps/*.yaml)
 
-# Sourced before every command that needs ROS: the venv is the underlay's prefix.
-ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) CMAKE_PREFIX_PATH=$(VENV) \
-           && source $(CURDIR)/install/setup.bash
+# Written by `make setup`; `source install/env.bash` gives a shell all of this.
+ENV_SCRIPT := $(CURDIR)/install/env.bash
+ROS_ENV := source $(ENV_SCRIPT)
 
 .PHONY: help setup test demo bench soak clean
 
@@ -29,6 +29,7 @@ help:
 	@echo "make setup   create .venv, install the pinned wheels and build with colcon into install/"
 	@echo "make bench   run the benchmarks under bench/ (writes bench/results.json and BENCHMARKS.md)"
 	@echo "make clean   remove build/, install/, log/ (keeps .venv)"
+	@echo "then: source install/env.bash   for a shell with gyrocompass, gyrocompass_node, ... on PATH"
 
 $(VENV_STAMP): $(REQUIREMENTS)
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -41,6 +42,14 @@ $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	  && colcon --log-level error build --symlink-install --base-paths . msg_defs \
 	     --event-handlers console_direct- console_stderr- --cmake-args -DBUILD_TESTING=OFF -Wno-dev \
 	     > $(CURDIR)/log/colcon-build.txt 2>&1 || { cat $(CURDIR)/log/colcon-build.txt; exit 1; }
+	printf '%s\n' \
+	  '# gyrocompass_sim: the venv (the ROS 2 Jazzy underlay from PyPI) and this workspace.' \
+	  'source $(VENV)/bin/activate' \
+	  'export AMENT_PREFIX_PATH=$(VENV)$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}' \
+	  'export CMAKE_PREFIX_PATH=$(VENV)$${CMAKE_PREFIX_PATH:+:$$CMAKE_PREFIX_PATH}' \
+	  'export ROS_AUTOMATIC_DISCOVERY_RANGE=$${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}' \
+	  'source $(CURDIR)/install/setup.bash' \
+	  'export PATH=$(CURDIR)/install/gyrocompass_sim/lib/gyrocompass_sim:$$PATH' > $(ENV_SCRIPT)
 	touch $@
 
 setup: $(BUILD_STAMP)
