@@ -3,7 +3,7 @@
 # ROS 2 Jazzy wheels, and a colcon workspace built into install/.
 
 SHELL := /bin/bash
-.SHELLFLAGS := -eu -o pipefail -c
+.SHELLFLAGS := -e -o pipefail -c
 .DEFAULT_GOAL := help
 
 # DDS discovery stays on loopback: nothing here may multicast onto the network.
