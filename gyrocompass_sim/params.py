@@ -148,7 +148,8 @@ PARAMETERS = (
     _p('gyro.damping_b2', DOUBLE, 2.5e-4, '1/s', 'dissipation b2 of Koshlyakov (1.7)',
        min_value=0.0, max_value=1.0),
     _p('gyro.initial_azimuth_error_deg', DOUBLE, 0.0, 'deg',
-       'alpha(0): deviation of the sensitive element from its equilibrium (bashirov: from the meridian)',
+       'heading error at switch-on, indicated - true, off the equilibrium (0 = settled); bashirov: '
+       'the spin axis from the meridian, positive west',
        min_value=-170.0, max_value=170.0),
     _p('gyro.initial_tilt_beta_deg', DOUBLE, 0.0, 'deg', 'beta(0): initial tilt about the east axis',
        min_value=-10.0, max_value=10.0),
