@@ -10,8 +10,12 @@ simulation time, never the wall clock.
 Per message it only files the sample: a running min/max of |Omega| over the segment
 and a bin average of the state for the signal estimates. A turn's Floquet analysis is
 made once per segment, from the first ShipMotion of the turn (where on the circle does
-not matter: a shifted start gives a similar monodromy matrix), and cached; the signal
-estimate is redone at most every ``estimate_every_s`` of simulation time.
+not matter: a shifted start gives a similar monodromy matrix), and cached. The node
+does not know how long a turn lasts, so its frozen-time fields cover a full period
+(``gyrocompass stability`` covers min(duration, period)). The signal estimate is
+redone at most every ``estimate_every_s`` of simulation time. With ``use_sim_time``
+the node's clock stands still when /clock does: staleness is then measured in
+simulation time too (no input while the simulation runs on).
 
 Levels: OK stable with margin; WARN frozen-time criterion violated on a turn the
 Floquet analysis finds stable, or (nu - |Omega|) / nu < ``warn_margin_ratio``, or only

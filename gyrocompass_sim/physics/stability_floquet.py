@@ -235,7 +235,8 @@ def match_exponents(floquet: np.ndarray, reference: np.ndarray, period_s: float)
 
 
 def floquet_verdict(exponents: np.ndarray, period_s: float, relative_error: float) -> str:
-    """``stable`` if every Floquet exponent has Re < 0 beyond the numerical error, ``unstable`` if one has Re > 0 beyond it.
+    """The Floquet verdict: ``stable`` if every exponent has Re < 0 beyond the numerical error,
+    ``unstable`` if one has Re > 0 beyond it, ``neutral`` otherwise.
 
     The error bound sqrt(relative error of M) / T is that of a double multiplier (as at
     Omega_bar = 0, where (4.6) has each exponent twice), the worst case.

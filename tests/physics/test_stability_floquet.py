@@ -1,4 +1,4 @@
-"""Floquet analysis of circulations against the matrix exponential, direct integration and Koshlyakov (1962) (4.4)-(4.7)."""
+"""Floquet analysis of circulations: against the matrix exponential, direct integration, Koshlyakov (4.4)-(4.7)."""
 
 import cmath
 import math
