@@ -274,8 +274,8 @@ def estimate_oscillation(t_s, samples, n_modes: int = 1, offset: bool = True, mi
     good = np.isfinite(t) & np.isfinite(y.real) & np.isfinite(y.imag)
     t, y = t[good], y[good]
     if t.size:
-        order = np.argsort(t, kind='stable')
-        t, y = t[order], y[order]
+        t, first = np.unique(t, return_index=True)  # sorted; a repeated time keeps its first sample
+        y = y[first]
     duration = float(t[-1] - t[0]) if t.size else 0.0
     if t.size < max(MIN_SAMPLES, 8 * n_modes):
         return _nan('too few samples', int(t.size), duration)
