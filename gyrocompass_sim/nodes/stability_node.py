@@ -49,6 +49,7 @@ from gyrocompass_sim.physics.earth import EARTH  # noqa: E402
 from gyrocompass_sim.physics.koshlyakov import Damping  # noqa: E402
 from gyrocompass_sim.physics.motion import PlannedSegment, Segment, ShipState  # noqa: E402
 from gyrocompass_sim.physics.signal_estimates import estimate_oscillation  # noqa: E402
+from gyrocompass_sim.scenario import load_scenario  # noqa: E402
 from gyrocompass_sim import stability_report as sr  # noqa: E402
 
 NODE_NAME = 'stability_node'
@@ -72,6 +73,8 @@ PARAMETERS = (
        min_value=0.0, max_value=1e6),
     _P('input_depth', params.INTEGER, 100, '', 'queue depth of the best-effort subscriptions',
        min_value=1, max_value=100000),
+    _P('scenario_file', params.STRING, '', '', "the gyrocompass_node's parameter file, read only for the "
+       "nonlinear (Bashirov) model's fields of the report; '' = none"),
 )
 
 
@@ -144,6 +147,8 @@ class StabilityNode(Node):
         self.hardware_id = v['hardware_id']
         self.estimate_every_s = v['estimate_every_s']
         self.window = SignalWindow(v['estimate_bin_s'], v['estimate_window_s'])
+        self.scenario = load_scenario(v['scenario_file']) if v['scenario_file'] else None
+        self.nonlinear = {}
         # Best effort takes from reliable and best-effort publishers alike, and never
         # slows an as-fast-as-possible simulation waiting for our acknowledgements.
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=v['input_depth'],
@@ -231,7 +236,7 @@ class StabilityNode(Node):
             return
         report = self._report()
         if report is None:
-            self._publish_diagnostics(sr.WARN, 'the state carries no Omega, nu or damping', [], now_ns)
+            self._publish_diagnostics(sr.WARN, 'the state carries no Omega or nu', [], now_ns)
             return
         self.last_report = report
         level, text = sr.diagnostic_level(report, self.warn_margin_ratio)
@@ -240,16 +245,21 @@ class StabilityNode(Node):
 
     def _report(self) -> sr.StabilityReport | None:
         s, seg = self.state, self.segment
-        nu, b1, b2 = float(s.schuler_frequency), float(s.damping_b1), float(s.damping_b2)
-        if not all(math.isfinite(x) for x in (s.omega, nu, b1, b2)) or nu <= 0.0:
+        nu = float(s.schuler_frequency)
+        if not (math.isfinite(s.omega) and math.isfinite(nu)) or nu <= 0.0:
             return None
-        damping = Damping(b1, b2)
+        # A model without Koshlyakov's dissipation sends NaN: it has none.
+        damping = Damping(*(float(b) if math.isfinite(b) else 0.0 for b in (s.damping_b1, s.damping_b2)))
+        if s.model != 'koshlyakov' and self.scenario is not None and not self.nonlinear:
+            self.nonlinear = sr.nonlinear_model_fields(s.model, self.scenario)
         turn = sr.turn_analysis(seg.planned, nu, damping, EARTH) if seg.planned is not None else None
         rng = seg.omega_range or sr.OmegaRange(abs(s.omega), abs(s.omega))
         self._update_estimate(seg, turn, nu, damping)
         return sr.build_report(model=s.model, segment_index=seg.index, segment_kind=seg.kind,
                                omega_rad_s=float(s.omega), nu_rad_s=nu, damping=damping, omega_range=rng,
-                               turn=turn, measured=seg.estimate, stamp_ns=_stamp_ns(s.header.stamp),
+                               turn=turn, measured=seg.estimate,
+                               nonlinear=self.nonlinear if s.model != 'koshlyakov' else None,
+                               stamp_ns=_stamp_ns(s.header.stamp),
                                frame_id=s.header.frame_id)
 
     def _update_estimate(self, seg: SegmentTracker, turn, nu: float, damping: Damping) -> None:

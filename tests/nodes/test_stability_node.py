@@ -95,9 +95,9 @@ class Harness:
         return False
 
     def publish_sample(self, t_s, omega, *, segment=(0, 'cruise'), motion=None, alpha1=0.0, delta1=0.0,
-                       b1=B, b2=B, nu=NU):
+                       b1=B, b2=B, nu=NU, model='koshlyakov'):
         """One GyroState and the ShipMotion of the same sample, as gyrocompass_node sends them."""
-        state = GyroState(sequence=self.sequence, model='koshlyakov', omega=float(omega), schuler_frequency=nu,
+        state = GyroState(sequence=self.sequence, model=model, omega=float(omega), schuler_frequency=nu,
                           damping_b1=b1, damping_b2=b2, alpha1=float(alpha1), delta1=float(delta1))
         state.header.stamp = to_time(t_s)
         state.header.frame_id = 'gyrocompass'
@@ -263,6 +263,45 @@ def test_measured_fields_are_nan_until_one_and_a_half_periods(harness):
     assert harness.wait_for(lambda: harness.reports)
     harness.spin(0.2)
     assert math.isnan(harness.reports[-1].measured_decay_rate) and math.isnan(harness.reports[-1].measured_period_s)
+
+
+BASHIROV_SCENARIO = """\
+gyrocompass_node:
+  ros__parameters:
+    model: bashirov
+    start:
+      latitude_deg: 45.0
+    gyro:
+      initial_azimuth_error_deg: 5.0
+"""
+
+
+@pytest.fixture
+def bashirov_harness(tmp_path):
+    path = tmp_path / 'bashirov.yaml'
+    path.write_text(BASHIROV_SCENARIO)
+    h = Harness(scenario_file=str(path))
+    yield h
+    h.close()
+
+
+def test_nonlinear_model_fields_from_the_scenario_file_and_no_dissipation(bashirov_harness):
+    from gyrocompass_sim.scenario import load_scenario
+    h = bashirov_harness
+    expected = sr.nonlinear_model_fields('bashirov', load_scenario(h.node.get_parameter('scenario_file').value))
+    if not expected:
+        pytest.skip('gyrocompass_sim.physics.bashirov_periods not importable')
+    omega = U * math.sin(math.radians(45.0))
+    for t in range(3):
+        h.publish_sample(float(t), omega, model='bashirov', b1=math.nan, b2=math.nan, alpha1=math.nan,
+                         delta1=math.nan)
+    assert h.wait_level('WARN')
+    assert 'neutral' in h.status().message  # Bashirov's gyrocompass has no dissipation
+    r = h.reports[-1]
+    assert r.model == 'bashirov'
+    assert r.angular_momentum == pytest.approx(expected['angular_momentum'])
+    assert r.slow_period_quadrature_s == pytest.approx(expected['slow_period_quadrature_s'])
+    assert r.slow_motion_case == expected['slow_motion_case']
 
 
 def ros_env():
