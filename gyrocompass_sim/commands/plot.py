@@ -1,0 +1,435 @@
+"""``gyrocompass plot BAG [-o FILE.png]``: the figure of a recorded run (or of a sweep).
+
+BAG is a rosbag2 MCAP directory or one ``.mcap`` file (``gyrocompass run``, the recorder).
+It needs ``/gyrocompass/state`` (GyroState); ``/ship/motion`` (ShipMotion) adds the
+manoeuvre timeline; the ``gyrocompass_sim.config`` metadata record (the scenario's
+parameters) adds the exact segments, the Floquet multipliers of the turns
+(:mod:`gyrocompass_sim.stability_report`) and, for the nonlinear model, the level curves of
+Bashirov's first integral (4.8). Without the record the decay rates come from the roots of
+Koshlyakov's (2.2) at each segment's mean Omega, as recorded in the state.
+
+Time is simulation time since switch-on: the header stamps less the epoch of the
+``gyrocompass_sim.run`` record (else less sequence / rate, else less the first stamp).
+
+A directory holding ``results.csv`` is a sweep (``gyrocompass sweep``): it is drawn by
+``gyrocompass_sim.sweep_plot.build_sweep_figure(directory) -> Figure`` (a ValueError there
+is bad input), and written in the same way.
+
+Exit status: 0 when the figure is written, 2 on bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import os
+from pathlib import Path
+import sys
+
+PROG = 'gyrocompass plot'
+STATE_TOPIC = '/gyrocompass/state'
+MOTION_TOPIC = '/ship/motion'
+CONFIG_RECORD = 'gyrocompass_sim.config'
+RUN_RECORD = 'gyrocompass_sim.run'
+SWEEP_RESULTS = 'results.csv'
+SWEEP_PLOT_MODULE = 'gyrocompass_sim.sweep_plot'
+FORMATS = ('png', 'svg', 'pdf')
+# Messages decoded per topic at most: several per pixel column of the widest panel.
+MAX_MESSAGES = 20_000
+
+
+class PlotInputError(Exception):
+    """Bad input: its text is the one line printed after ``gyrocompass plot: error:``."""
+
+
+def register(subparsers) -> None:
+    """Add the ``plot`` subcommand to the ``gyrocompass`` command line."""
+    parser = subparsers.add_parser(
+        'plot', help='draw the figure of a recorded run (or of a sweep directory)',
+        description='Draw a recorded run: heading error with alpha* and the predicted decay envelope, '
+                    'the manoeuvre timeline, the tilts; the Floquet multipliers of the turns; for the '
+                    'nonlinear model the phase portrait (phi1, n) and the spin axis on the unit sphere. '
+                    'A directory holding results.csv is drawn as a sweep.',
+        epilog='Exit status: 0 = figure written, 2 = bad input.')
+    parser.add_argument('path', metavar='BAG',
+                        help='a rosbag2 directory (metadata.yaml and *.mcap), one .mcap file, or a sweep '
+                             f'directory (holding {SWEEP_RESULTS})')
+    parser.add_argument('-o', '--output', metavar='FILE.png',
+                        help='the image to write; its suffix chooses png, svg or pdf '
+                             '(default: BAG.png beside BAG)')
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the figure; the exit status as in the module docstring."""
+    path = Path(args.path)
+    out = Path(args.output) if args.output else default_output(path)
+    try:
+        check_output(out)
+        if is_sweep_directory(path):
+            figure, summary = sweep_figure(path), 'sweep'
+        else:
+            from gyrocompass_sim import plot
+
+            data = load_run(path)
+            for note in data.notes:
+                print(f'{PROG}: note: {note}', file=sys.stderr)
+            figure = plot.build_figure(data)
+            summary = ', '.join(plot.panel_names(data))
+        write(figure, out)
+    except PlotInputError as error:
+        print(f'{PROG}: error: {error}', file=sys.stderr)
+        return 2
+    width, height = (round(x) for x in figure.get_size_inches() * figure.dpi)
+    print(f'{out}: {width}x{height} px; {summary}')
+    return 0
+
+
+def default_output(path: Path) -> Path:
+    """BAG.png beside BAG (for ``x.mcap``: ``x.png``)."""
+    path = path.resolve() if path.name in ('', '.', '..') else path
+    return path.with_name((path.stem if path.suffix == '.mcap' else path.name) + '.png')
+
+
+def check_output(out: Path) -> None:
+    """Refuse, before any work, an output that cannot be written."""
+    fmt = out.suffix.lower().lstrip('.')
+    if fmt not in FORMATS:
+        raise PlotInputError(f'{out}: the output must end in .png, .svg or .pdf')
+    if out.is_dir():
+        raise PlotInputError(f'cannot write {out}: it is a directory')
+    parent = out.parent if str(out.parent) else Path('.')
+    if not parent.is_dir():
+        raise PlotInputError(f'cannot write {out}: no directory {parent}')
+    if not os.access(parent, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise PlotInputError(f'cannot write {out}: permission denied')
+
+
+def write(figure, out: Path) -> None:
+    from gyrocompass_sim import plot
+
+    try:
+        plot.write_figure(figure, out)
+    except OSError as error:
+        raise PlotInputError(f'cannot write {out}: {error.strerror or error}') from None
+
+
+def is_sweep_directory(path: Path) -> bool:
+    return path.is_dir() and (path / SWEEP_RESULTS).is_file()
+
+
+def sweep_figure(path: Path):
+    """The figure of a sweep directory, from the sweep plotter (issue 8)."""
+    try:
+        module = importlib.import_module(SWEEP_PLOT_MODULE)
+    except ModuleNotFoundError as error:
+        if error.name != SWEEP_PLOT_MODULE:
+            raise
+        raise PlotInputError(f'{path} is a sweep directory ({SWEEP_RESULTS}), but this version cannot '
+                             'plot sweeps yet') from None
+    try:
+        return module.build_sweep_figure(path)
+    except ValueError as error:
+        raise PlotInputError(_one_line(error)) from None
+
+
+def _one_line(error: BaseException) -> str:
+    return ' '.join(str(error).split()) or type(error).__name__
+
+
+# --------------------------------------------------------------------------------------
+# Bag -> RunFigureData.
+# --------------------------------------------------------------------------------------
+
+def read_bag(files: list[Path], topics, max_messages: int):
+    """(messages by topic, metadata records by name) of the bag's MCAP files.
+
+    The messages are decoded as ``gyrocompass report`` decodes them (mcap_ros2), but only
+    every k-th of a topic, k = ceil(count / max_messages) from the files' statistics, and
+    each file's last: a figure has a few thousand pixels across, and decoding is what takes
+    the time (about 60 us a message). The first message is always kept (it starts the
+    envelope). The records are those of the first file (every file of a bag carries them).
+    """
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    factory = DecoderFactory()
+    messages = {topic: [] for topic in topics}
+    records: dict[str, dict[str, str]] = {}
+    streams = []
+    try:
+        readers = []
+        for path in files:
+            streams.append(path.open('rb'))
+            readers.append((path, make_reader(streams[-1], decoder_factories=[factory])))
+        counts = dict.fromkeys(topics, 0)
+        for path, reader in readers:
+            with _as_bad_input(path):
+                summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                counts = dict.fromkeys(topics, 0)   # unknown: decode every message
+                break
+            for channel in summary.channels.values():
+                if channel.topic in counts:
+                    counts[channel.topic] += summary.statistics.channel_message_counts.get(channel.id, 0)
+        stride = {t: max(1, -(-counts[t] // max_messages)) for t in topics}
+        seen = dict.fromkeys(topics, 0)
+        for k, (path, reader) in enumerate(readers):
+            with _as_bad_input(path):
+                if k == 0:
+                    for record in reader.iter_metadata():
+                        records.setdefault(record.name, dict(record.metadata))
+                decoders, skipped = {}, {}
+                for schema, channel, message in reader.iter_messages(topics=list(topics), log_time_order=False):
+                    topic = channel.topic
+                    seen[topic] += 1
+                    if (seen[topic] - 1) % stride[topic]:
+                        skipped[topic] = (schema, channel, message)
+                        continue
+                    skipped.pop(topic, None)
+                    messages[topic].append(_decode(decoders, factory, schema, channel, message))
+                for topic, (schema, channel, message) in skipped.items():   # the file's last
+                    messages[topic].append(_decode(decoders, factory, schema, channel, message))
+    except OSError as error:
+        raise PlotInputError(f'cannot read {error.filename}: {error.strerror}') from None
+    finally:
+        for stream in streams:
+            stream.close()
+    return messages, records
+
+
+class _as_bad_input:
+    """Any failure to read or decode an MCAP file becomes one PlotInputError naming it."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, error, traceback):
+        if error is None or isinstance(error, (PlotInputError, KeyboardInterrupt)):
+            return False
+        raise PlotInputError(f'{self.path}: cannot be read as ROS 2 MCAP '
+                             f'({kind.__name__}: {_one_line(error)})') from None
+
+
+def _decode(decoders: dict, factory, schema, channel, message):
+    decoder = decoders.get(channel.id)
+    if decoder is None:
+        decoder = factory.decoder_for(channel.message_encoding, schema)
+        if decoder is None:
+            raise ValueError(f'no decoder for {channel.message_encoding} messages on {channel.topic}')
+        decoders[channel.id] = decoder
+    return decoder(message.data)
+
+
+def _in_stamp_order(messages: list, topic: str):
+    import numpy as np
+
+    stamp_ns = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in messages],
+                        dtype=np.int64)
+    order = np.argsort(stamp_ns, kind='stable')
+    if np.any(np.diff(stamp_ns[order]) == 0):
+        raise PlotInputError(f'{topic}: two messages have the same header.stamp (more than one run in the bag?)')
+    return [messages[i] for i in order], stamp_ns[order]
+
+
+def _field(messages: list, name: str):
+    import numpy as np
+
+    return np.array([getattr(m, name) for m in messages], dtype=float)
+
+
+def _scenario(config: dict | None, notes: list):
+    if config is None:
+        notes.append(f'no {CONFIG_RECORD} record in the bag: segments from /ship/motion, decay rates from '
+                     '(2.2) at the mean Omega of each segment, no Floquet multipliers')
+        return None
+    from gyrocompass_sim.params import ConfigError
+    from gyrocompass_sim.scenario import scenario_from_parameters
+
+    try:
+        return scenario_from_parameters(config)
+    except ConfigError as error:
+        notes.append(f'the recorded configuration does not load here ({_one_line(error)}); '
+                     'plotted from the streams alone')
+        return None
+
+
+def _epoch_ns(records: dict, scenario, first_stamp_ns: int, first_sequence: int) -> int:
+    epoch = records.get(RUN_RECORD, {}).get('epoch_ns')
+    if epoch is not None:
+        try:
+            return int(epoch)
+        except ValueError:
+            pass
+    if scenario is not None:
+        return first_stamp_ns - round(first_sequence * 1e9 / scenario.publish_rate_hz)
+    return first_stamp_ns
+
+
+def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
+    """The :class:`gyrocompass_sim.plot.RunFigureData` of the run recorded in ``bag``, from
+    at most about ``max_messages`` of each topic (:func:`read_bag`)."""
+    import numpy as np
+
+    from gyrocompass_sim import plot
+    from gyrocompass_sim.bag.writer import decode_config
+    from gyrocompass_sim.commands.report import BagInputError, mcap_files
+
+    try:
+        files = mcap_files(bag)
+    except BagInputError as error:
+        raise PlotInputError(str(error)) from None
+    messages, records = read_bag(files, (STATE_TOPIC, MOTION_TOPIC), max_messages)
+    if not messages[STATE_TOPIC]:
+        raise PlotInputError(f'{bag}: no messages on {STATE_TOPIC}: not a gyrocompass recording')
+    notes = []
+    config = None
+    if CONFIG_RECORD in records:
+        try:
+            config = decode_config(records[CONFIG_RECORD])
+        except ValueError as error:
+            notes.append(f'the {CONFIG_RECORD} record is not JSON ({_one_line(error)})')
+    scenario = _scenario(config, notes)
+    try:
+        state, state_ns = _in_stamp_order(messages[STATE_TOPIC], STATE_TOPIC)
+        motion, motion_ns = (_in_stamp_order(messages[MOTION_TOPIC], MOTION_TOPIC) if messages[MOTION_TOPIC]
+                             else ([], np.zeros(0, dtype=np.int64)))
+        epoch_ns = _epoch_ns(records, scenario, int(state_ns[0]), int(state[0].sequence))
+        series = _state_series(state, (state_ns - epoch_ns) * 1e-9)
+        motion_series, spans = None, ()
+        if motion:
+            motion_t = (motion_ns - epoch_ns) * 1e-9
+            motion_series = plot.MotionSeries(motion_t, _field(motion, 'heading'), _field(motion, 'speed'))
+            spans = plot.segment_spans(motion_t, np.array([m.segment_index for m in motion]),
+                                       [m.segment_kind for m in motion], motion_series.speed_mps,
+                                       _field(motion, 'rate_of_turn'))
+        else:
+            notes.append(f'no messages on {MOTION_TOPIC}: no manoeuvre timeline')
+    except (AttributeError, TypeError) as error:
+        raise PlotInputError(f'{bag}: {STATE_TOPIC} or {MOTION_TOPIC} is not of the expected type '
+                             f'({_one_line(error)})') from None
+    if scenario is not None:
+        spans = _planned_spans(scenario, float(series.t_s[0]), float(series.t_s[-1]))
+    stability, slow_motion = (), None
+    if series.model == 'koshlyakov':
+        stability = _stability(scenario, spans, series, state, notes)
+    else:
+        latitude = (scenario.start.latitude_rad if scenario is not None
+                    else (motion[0].latitude if motion else math.nan))
+        slow_motion = _slow_motion(scenario, latitude, series, notes)
+    name = bag.stem if bag.is_file() else (bag.resolve().name or str(bag))
+    if scenario is not None:
+        config_hash = records.get(RUN_RECORD, {}).get('config_hash') or scenario.config_hash()
+        title, subtitle = plot.describe_scenario(scenario, name, config_hash, spans)
+    else:
+        latitude = motion[0].latitude if motion else math.nan
+        title, subtitle = plot.describe_trace(series, motion_series, spans, name, latitude)
+    return plot.RunFigureData(title=title, subtitle=subtitle, state=series, motion=motion_series,
+                              spans=tuple(spans), stability=tuple(stability), slow_motion=slow_motion,
+                              notes=tuple(notes))
+
+
+def _state_series(state: list, t_s):
+    import numpy as np
+
+    from gyrocompass_sim import plot
+
+    model = state[0].model
+    beta, gamma = _field(state, 'beta'), _field(state, 'gamma')
+    if model == 'koshlyakov':
+        from gyrocompass_sim.physics.koshlyakov import Damping
+
+        amplitude = plot.free_oscillation_amplitude_rad(
+            _field(state, 'alpha1'), _field(state, 'delta1'), beta, gamma, _field(state, 'omega'),
+            _field(state, 'eastward_speed'), float(state[0].schuler_frequency),
+            Damping(float(state[0].damping_b1), float(state[0].damping_b2)))
+    else:
+        amplitude = np.full(t_s.shape, math.nan)
+    return plot.StateSeries(model=model, t_s=t_s, heading_error_rad=_field(state, 'heading_error'),
+                            speed_deviation_rad=_field(state, 'speed_deviation'), alpha_rad=_field(state, 'alpha'),
+                            beta_rad=beta, gamma_rad=gamma, amplitude_rad=amplitude)
+
+
+def _planned_spans(scenario, t_first_s: float, t_last_s: float) -> tuple:
+    """The scenario's segments that the record reaches, clipped to it."""
+    from gyrocompass_sim import plot
+
+    spans = []
+    for p in scenario.route.planned:
+        if p.start_time_s >= t_last_s or p.end_time_s <= t_first_s:
+            continue
+        end = min(p.end_time_s, t_last_s)
+        end_speed = p.segment.end_speed_mps if p.segment.kind == 'accelerate' else p.start.speed_mps
+        spans.append(plot.SegmentSpan(p.index, p.segment.kind, p.start_time_s, end, p.turn_rate_rad_s,
+                                      p.start.speed_mps, end_speed))
+    return tuple(spans)
+
+
+def _stability(scenario, spans, series, state: list, notes: list) -> tuple:
+    """Each segment's slowest decay rate (and a turn's multipliers), as SegmentStability."""
+    import numpy as np
+
+    from gyrocompass_sim import plot
+
+    if scenario is not None:
+        try:
+            from gyrocompass_sim.stability_report import scenario_reports
+        except ImportError:
+            notes.append('gyrocompass_sim.stability_report is not installed: no Floquet multipliers')
+        else:
+            shown = {s.index for s in spans}
+            return tuple(plot.SegmentStability.from_report(r) for r in scenario_reports(scenario)
+                         if r.segment_index in shown)
+    try:
+        from gyrocompass_sim.physics.koshlyakov import Damping
+        from gyrocompass_sim.physics.stability_frozen import frozen_analysis
+    except ImportError:
+        notes.append('gyrocompass_sim.physics.stability_frozen is not installed: no decay envelope')
+        return ()
+    omega = _field(state, 'omega')
+    damping = Damping(float(state[0].damping_b1), float(state[0].damping_b2))
+    nu = float(state[0].schuler_frequency)
+    out = []
+    for span in spans:
+        inside = (series.t_s >= span.start_s) & (series.t_s < span.end_s)
+        if not inside.any():
+            continue
+        frozen = frozen_analysis(float(np.mean(omega[inside])), nu, damping)
+        out.append(plot.SegmentStability(span.index, frozen.slowest_decay_rate_per_s, frozen.verdict))
+    return tuple(out)
+
+
+def _slow_motion(scenario, latitude_rad: float, series, notes: list):
+    """Bashirov's (4.8) about the equilibria, and the swing of the recorded orbit; None
+    without the configuration (the gyro's parameters) or the physics."""
+    from dataclasses import fields
+
+    from gyrocompass_sim import plot
+
+    if scenario is None or not math.isfinite(latitude_rad):
+        notes.append('no configuration: the phase portrait has no level curves of (4.8)')
+        return None
+    try:
+        from gyrocompass_sim.physics import bashirov_periods
+        from gyrocompass_sim.physics.bashirov import BashirovParameters, bashirov_system
+    except ImportError:
+        notes.append('gyrocompass_sim.physics.bashirov_periods is not installed: no level curves of (4.8)')
+        return None
+    names = {f.name for f in fields(BashirovParameters)}
+    values = {key.split('.', 1)[1]: (tuple(v) if isinstance(v, list) else v)
+              for key, v in scenario.parameter_dict.items() if key.startswith('bashirov.')}
+    try:
+        params = BashirovParameters(**{k: v for k, v in values.items() if k in names})
+        system = bashirov_system(params, latitude_rad, scenario.earth)
+    except ValueError as error:
+        notes.append(f'the Bashirov parameters do not load ({_one_line(error)}): no level curves of (4.8)')
+        return None
+    phi10, n0 = -float(series.alpha_rad[0]), float(series.beta_rad[0])
+    orbit = bashirov_periods.slow_orbit(system, phi10, n0)
+    swing = (bashirov_periods.azimuth_amplitude(system, phi10, n0)
+             if bashirov_periods.slow_motion_case(system, phi10, n0) == 'oscillation' else math.pi)
+    return plot.SlowMotionField.from_orbit(orbit, swing)
