@@ -69,9 +69,12 @@ class MessageFactory:
             'hamiltonian_j', 'indicated_heading_rad', 'heading_error_rad', 'published_heading_rad',
             'indicated_rate_of_turn_rad_s', 'status')}
         model = self.scenario.model
-        gyro = self.scenario.gyro
+        # The nonlinear models have no dissipation of Koshlyakov's kind: NaN says so.
+        b1, b2 = ((self.scenario.gyro.damping.b1_per_s, self.scenario.gyro.damping.b2_per_s)
+                  if model == 'koshlyakov' else (math.nan, math.nan))
         nu = self.scenario.earth.schuler_frequency_rad_s
         variance = block.heading_variance_rad2
+        segment_duration = self.scenario.route.planned[block.segment_index].segment.duration_s
         for i, seq in enumerate(c['sequence']):
             ns = stamp_ns(self.epoch_ns, seq, self.rate_hz)
             stamp = to_time(ns)
@@ -103,8 +106,8 @@ class MessageFactory:
             state.eastward_speed = c['eastward_speed_mps'][i]
             state.omega = c['omega_rad_s'][i]
             state.schuler_frequency = nu
-            state.damping_b1 = gyro.damping.b1_per_s
-            state.damping_b2 = gyro.damping.b2_per_s
+            state.damping_b1 = b1
+            state.damping_b2 = b2
             state.alpha_rate = c['alpha_rate_rad_s'][i]
             state.beta_rate = c['beta_rate_rad_s'][i]
             state.p_alpha = c['p_alpha'][i]
@@ -127,6 +130,7 @@ class MessageFactory:
             ship.segment_index = block.segment_index
             ship.segment_kind = block.segment_kind
             ship.segment_time = c['segment_time_s'][i]
+            ship.segment_duration = segment_duration
             yield topics.MOTION, ship, ns
 
             if self._nmea is not None and self._nmea.due(ns - self.epoch_ns):

@@ -6,6 +6,8 @@ same topics and slow or confuse the run.
 """
 
 import os
+import random
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+# 1..101: the domains whose DDS ports stay below Linux's ephemeral range.
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))

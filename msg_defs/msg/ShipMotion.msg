@@ -13,3 +13,4 @@ float64 acceleration     # m/s^2, rate of change of speed along track
 uint32 segment_index     # 0-based index of the manoeuvre segment in progress
 string segment_kind      # "cruise", "turn" or "accelerate"
 float64 segment_time     # s, time since the segment started
+float64 segment_duration # s, length of the segment in progress; inf for the cruise after the last manoeuvre
