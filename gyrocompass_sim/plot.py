@@ -509,8 +509,8 @@ def _heading_panel(ax, data: RunFigureData, scale) -> None:
             amplitude, label = envelope
             lower, upper = centre - np.degrees(amplitude), centre + np.degrees(amplitude)
             ax.fill_between(t, lower, upper, color='0.5', alpha=0.18, lw=0, label=label)
-            ax.plot(t, upper, color='0.35', lw=0.8)
-            ax.plot(t, lower, color='0.35', lw=0.8)
+            ax.plot(t, upper, color='0.35', lw=0.8, gid='envelope upper')
+            ax.plot(t, lower, color='0.35', lw=0.8, gid='envelope lower')
         title += ', speed deviation α* and the predicted decay envelope' if has_alpha_star else \
             ' and the predicted decay envelope'
     ax.set_title(title, loc='left', fontsize=11)
