@@ -101,7 +101,7 @@ class DaskEngine:
 
     name = 'dask'
 
-    def __init__(self, address: str, timeout_s: float = 10.0):
+    def __init__(self, address: str, timeout_s: float = 5.0):
         self.address = address
         self.timeout_s = timeout_s
         self._client = None
@@ -148,7 +148,7 @@ class DaskEngine:
                 out.append(future)
             return out
 
-        completed = as_completed(submit(limit))
+        completed = as_completed(submit(limit), loop=self._client.loop)
         for future in completed:
             chunk = pending.pop(future.key)
             if future.status == 'finished':
