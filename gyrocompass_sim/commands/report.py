@@ -1,7 +1,10 @@
 """``gyrocompass report BAG [--json]``: the IMO A.424 / ISO 22090-1 checks on a recorded run.
 
-Reads ``/gyrocompass/state`` (GyroState: ``header.stamp``, ``sequence``, ``heading_error``,
-``speed_deviation``) and ``/ship/motion`` (ShipMotion: ``header.stamp``, ``latitude``,
+Reads ``/gyrocompass/state`` (GyroState: ``header.stamp``, ``sequence``, ``true_heading``,
+``heading_error``, ``speed_deviation``), ``/gyrocompass/heading`` (the published readings, with
+their noise and quantisation: a test judges what the compass outputs, so the error is the
+reading minus the true heading of the same stamp; without that topic, the state's noise-free
+``heading_error``) and ``/ship/motion`` (ShipMotion: ``header.stamp``, ``latitude``,
 ``heading``, ``speed``, ``segment_index``, ``segment_kind``) from an MCAP bag, and prints the
 rows of :func:`gyrocompass_sim.report.evaluate`. Time is the messages' ``header.stamp``
 (simulation time). The latitude is interpolated from the motion stream to the state's stamps;
@@ -20,6 +23,7 @@ from pathlib import Path
 
 STATE_TOPIC = '/gyrocompass/state'
 MOTION_TOPIC = '/ship/motion'
+HEADING_TOPIC = '/gyrocompass/heading'
 _PROG = 'gyrocompass report'
 _NOTE = ('Errors are heading error - alpha*: the speed correction a real compass applies '
          '(IMO A.424 4.2.3).\n'
@@ -111,7 +115,7 @@ def read_messages(files: list[Path]) -> dict[str, list]:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    messages = {STATE_TOPIC: [], MOTION_TOPIC: []}
+    messages = {STATE_TOPIC: [], MOTION_TOPIC: [], HEADING_TOPIC: []}
     for path in files:
         try:
             with path.open('rb') as stream:
@@ -144,8 +148,8 @@ def read_trace(bag: Path):
     from gyrocompass_sim import report
 
     messages = read_messages(mcap_files(bag))
-    for topic, found in messages.items():
-        if not found:
+    for topic in (STATE_TOPIC, MOTION_TOPIC):
+        if not messages[topic]:
             raise BagInputError(f'{bag}: no messages on {topic}')
     state = messages[STATE_TOPIC]
     motion = messages[MOTION_TOPIC]
@@ -159,9 +163,18 @@ def read_trace(bag: Path):
             [m.segment_kind for m in motion], np.array([m.heading for m in motion]),
             np.array([m.speed for m in motion]))
         latitude_rad = np.interp(t_s, motion_t_s, np.array([m.latitude for m in motion]))
+        heading_error_rad = np.array([m.heading_error for m in state])
+        readings = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec: m.heading
+                    for m in messages[HEADING_TOPIC]}
+        if readings:
+            reading = np.array([readings.get(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, np.nan)
+                                for m in state])
+            true = np.array([m.true_heading for m in state])
+            measured = np.angle(np.exp(1j * (reading - true)))
+            heading_error_rad = np.where(np.isfinite(reading), measured, heading_error_rad)
         return report.CompassTrace(
             t_s=t_s,
-            heading_error_rad=np.array([m.heading_error for m in state]),
+            heading_error_rad=heading_error_rad,
             speed_deviation_rad=np.array([m.speed_deviation for m in state]),
             latitude_rad=latitude_rad, manoeuvres=manoeuvres,
             # A recording that starts after switch-on cannot time the settling.
