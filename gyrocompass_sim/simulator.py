@@ -17,6 +17,7 @@ import numpy as np
 from gyrocompass_sim.noise import HeadingNoise
 from gyrocompass_sim.physics import koshlyakov, motion
 from gyrocompass_sim.physics.koshlyakov_integrator import KoshlyakovIntegrator
+from gyrocompass_sim.physics.stability_floquet import UNSTABLE as UNSTABLE_VERDICT, analyse_turn
 from gyrocompass_sim.scenario import Scenario
 
 BLOCK_S = 60.0
@@ -161,6 +162,14 @@ class KoshlyakovGyro:
                                       big_v0, self.earth.gravity_mps2)
         self._amplitude0 = float(koshlyakov.deviation_amplitude_rad(x0[:, None], big_v0, self.nu)[0])
         self.integrator = KoshlyakovIntegrator(scenario.route, gyro.damping, x0, scenario.end_time_s, self.earth)
+        self._turn_unstable = {}
+
+    def _periodic_unstable(self, planned: motion.PlannedSegment) -> bool:
+        """On a turn the periodic (Floquet) verdict decides, computed once per segment."""
+        if planned.index not in self._turn_unstable:
+            analysis = analyse_turn(planned, self.nu, self.scenario.gyro.damping, self.earth)
+            self._turn_unstable[planned.index] = analysis.verdict == UNSTABLE_VERDICT
+        return self._turn_unstable[planned.index]
 
     def sample(self, planned: motion.PlannedSegment, kin: motion.Kinematics, t: np.ndarray) -> dict:
         """The compass's quantities at times ``t`` of one segment, arrays of shape (n,)."""
@@ -196,7 +205,10 @@ class KoshlyakovGyro:
                 f'({planned.segment.kind}): azimuth amplitude {math.degrees(amplitude[k]):.1f} deg, '
                 f'|Omega|/nu = {abs(omega[k]) / self.nu:.2f}; the small-motion model no longer holds')
         status = np.where(amplitude <= self.scenario.gyro.settled_amplitude_rad, SETTLED, SETTLING)
-        if planned.segment.kind != 'turn':
+        if planned.segment.kind == 'turn':
+            if self._periodic_unstable(planned):
+                status[:] = UNSTABLE
+        else:
             # Off a turn Omega is (nearly) constant and the frozen-time verdict (2.3) is the verdict.
             status = np.where(np.abs(omega) >= self.nu, UNSTABLE, status)
         return status.astype(np.uint8)

@@ -142,3 +142,15 @@ def test_nonlinear_models_publish_the_swing_as_heading_error(model):
     assert np.ptp(r['hamiltonian_j']) < 1e-8 * abs(r['hamiltonian_j'][0])
     assert np.all(np.isnan(r['gamma_rad'])) and np.all(r['speed_deviation_rad'] == 0.0)
     assert np.all(r['status'] == 0)  # an undamped 60 deg swing never settles
+
+
+def test_a_stable_fast_turn_at_high_latitude_is_not_flagged_unstable():
+    # 3 deg/s at 70 N: |Omega| reaches ~3 nu (frozen-time unstable), but the Floquet
+    # multipliers lie inside the unit circle; the status follows the periodic verdict.
+    r = run(**{'start.latitude_deg': 70.0, 'start.heading_deg': 180.0, 'start.speed_kn': 20.0,
+               'publish_rate_hz': 1.0, 'gyro.initial_azimuth_error_deg': 3.0,
+               'maneuvers.kinds': ['turn'], 'maneuvers.durations_s': [240.0], 'maneuvers.turn_rates_dps': [3.0],
+               'maneuvers.speeds_kn': [20.0]})
+    turning = r['segment_kind'] == 'turn'
+    assert np.max(np.abs(r['omega_rad_s'][turning])) > 2.5 * 1.2409e-3
+    assert not np.any(r['status'] == UNSTABLE)
