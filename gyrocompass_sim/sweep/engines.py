@@ -116,6 +116,7 @@ class DaskEngine:
             from distributed import Client
         except ImportError:
             raise EngineError('--scheduler needs Dask: pip install "dask[distributed]"') from None
+        self._probe()
         try:
             self._client = Client(self.address, timeout=f'{self.timeout_s}s', set_as_default=False)
         except (OSError, TimeoutError, ValueError) as err:
@@ -128,6 +129,26 @@ class DaskEngine:
             raise EngineError(f'the Dask scheduler at {self.address} has no workers '
                               f'(waited {self.timeout_s:g} s)') from None
         self.workers = sum(self._client.nthreads().values())
+
+    def _probe(self) -> None:
+        """A plain TCP connect first: a refused port is reported at once, not after the client's retries."""
+        import socket
+        from urllib.parse import urlsplit
+
+        if not self.address.startswith('tcp://'):
+            return
+        try:
+            parts = urlsplit(self.address)
+            host, port = parts.hostname, parts.port
+        except ValueError as err:
+            raise EngineError(f'--scheduler {self.address}: {err}') from None
+        if not host or port is None:
+            raise EngineError(f'--scheduler {self.address}: expected tcp://HOST:PORT')
+        try:
+            socket.create_connection((host, port), timeout=self.timeout_s).close()
+        except OSError as err:
+            text = err.strerror or ' '.join(str(err).split()) or type(err).__name__
+            raise EngineError(f'cannot reach the Dask scheduler at {self.address}: {text}') from None
 
     def run(self, fn, chunks):
         """Yield (chunk, rows or exception) as chunks finish."""

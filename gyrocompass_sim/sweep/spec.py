@@ -128,10 +128,10 @@ class Compute:
 
     stability: the stability report of every segment (always cheap).
     report: a batch run and the IMO A.424 / ISO 22090-1 metrics of gyrocompass_sim.report.
-    heading: the error the report judges: 'published' (the compass's output, noise
-        included, as an observer reads it: what a Monte Carlo over noise seeds needs) or
-        'model' (indicated - true without noise, as ``gyrocompass report BAG`` reads
-        GyroState.heading_error).
+    heading: the error the report judges: 'published' (the compass's output minus the
+        true heading, noise included, as an observer reads it and as ``gyrocompass report
+        BAG`` judges a bag; what a Monte Carlo over noise seeds needs) or 'model' (the
+        noise-free indicated - true, GyroState.heading_error).
     bag: also write the run's bag to DIR/bags/<config_hash>.
     """
 
