@@ -7,9 +7,11 @@ objects, so both emit the same bytes for the same scenario and seed.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from builtin_interfaces.msg import Time
-from gyrocompass_msgs.msg import GyroState, Heading, ShipMotion
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from gyrocompass_msgs.msg import GyroState, Heading, ShipMotion, StabilityReport
 from sensor_msgs.msg import Imu
 from std_msgs.msg import String
 
@@ -18,6 +20,11 @@ from gyrocompass_sim.nmea import NmeaScheduler, heading_sentences
 from gyrocompass_sim.noise import VARIANCE_FLOOR_RAD2
 from gyrocompass_sim.scenario import Scenario
 from gyrocompass_sim.simulator import UNSTABLE, SampleBlock
+from gyrocompass_sim.stability_monitor import STATUS_NAME
+
+if TYPE_CHECKING:
+    from gyrocompass_sim import stability_report
+    from gyrocompass_sim.stability_monitor import MonitorOutput
 
 EARTH_FRAME = 'earth'
 
@@ -157,3 +164,27 @@ class MessageFactory:
         imu.angular_velocity_covariance[8] = VARIANCE_FLOOR_RAD2
         imu.linear_acceleration_covariance[0] = -1.0  # not produced (REP-145)
         return imu
+
+
+def stability_report_message(report: stability_report.StabilityReport) -> StabilityReport:
+    """StabilityReport.msg of a report (header: the report's stamp and frame_id)."""
+    msg = StabilityReport()
+    msg.header.stamp = to_time(report.stamp_ns)
+    msg.header.frame_id = report.frame_id
+    for name, value in report.message_fields().items():
+        setattr(msg, name, list(value) if isinstance(value, tuple) else value)
+    return msg
+
+
+def diagnostic_array(output: MonitorOutput, node_name: str, hardware_id: str) -> DiagnosticArray:
+    """The /diagnostics message of a monitor output, by diagnostic_updater's conventions.
+
+    One status, named ``"<node name>: gyrocompass stability"``, with ``hardware_id`` set;
+    the array is stamped with the time of the report.
+    """
+    status = DiagnosticStatus(level=bytes([output.level]), name=f'{node_name}: {STATUS_NAME}',
+                              message=output.text, hardware_id=hardware_id,
+                              values=[KeyValue(key=k, value=v) for k, v in output.values])
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = to_time(output.stamp_ns)
+    return array
