@@ -12,8 +12,8 @@ Time is simulation time since switch-on: the header stamps less the epoch of the
 ``gyrocompass_sim.run`` record (else less sequence / rate, else less the first stamp).
 
 A directory holding ``results.csv`` is a sweep (``gyrocompass sweep``): it is drawn by
-``gyrocompass_sim.sweep_plot.build_sweep_figure(directory) -> Figure`` (a ValueError there
-is bad input), and written in the same way.
+``gyrocompass_sim.sweep_plot.plot_sweep(directory, output)`` (a ValueError there is bad
+input), after the same checks of the output.
 
 Exit status: 0 when the figure is written, 2 on bad input (one line on stderr).
 """
@@ -68,21 +68,21 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_output(out)
         if is_sweep_directory(path):
-            figure, summary = sweep_figure(path), 'sweep'
-        else:
-            from gyrocompass_sim import plot
+            plot_sweep(path, out)
+            print(f'{out}: sweep {path}')
+            return 0
+        from gyrocompass_sim import plot
 
-            data = load_run(path)
-            for note in data.notes:
-                print(f'{PROG}: note: {note}', file=sys.stderr)
-            figure = plot.build_figure(data)
-            summary = ', '.join(plot.panel_names(data))
+        data = load_run(path)
+        for note in data.notes:
+            print(f'{PROG}: note: {note}', file=sys.stderr)
+        figure = plot.build_figure(data)
         write(figure, out)
     except PlotInputError as error:
         print(f'{PROG}: error: {error}', file=sys.stderr)
         return 2
     width, height = (round(x) for x in figure.get_size_inches() * figure.dpi)
-    print(f'{out}: {width}x{height} px; {summary}')
+    print(f'{out}: {width}x{height} px; ' + ', '.join(plot.panel_names(data)))
     return 0
 
 
@@ -94,11 +94,17 @@ def default_output(path: Path) -> Path:
 
 def check_output(out: Path) -> None:
     """Refuse, before any work, an output that cannot be written."""
-    fmt = out.suffix.lower().lstrip('.')
-    if fmt not in FORMATS:
-        raise PlotInputError(f'{out}: the output must end in .png, .svg or .pdf')
+    try:
+        _check_output(out)
+    except OSError as error:   # e.g. a name too long for the file system
+        raise PlotInputError(f'cannot write {out}: {error.strerror or error}') from None
+
+
+def _check_output(out: Path) -> None:
     if out.is_dir():
         raise PlotInputError(f'cannot write {out}: it is a directory')
+    if out.suffix.lower().lstrip('.') not in FORMATS:
+        raise PlotInputError(f'{out}: the output must end in .png, .svg or .pdf')
     parent = out.parent if str(out.parent) else Path('.')
     if not parent.is_dir():
         raise PlotInputError(f'cannot write {out}: no directory {parent}')
@@ -119,19 +125,23 @@ def is_sweep_directory(path: Path) -> bool:
     return path.is_dir() and (path / SWEEP_RESULTS).is_file()
 
 
-def sweep_figure(path: Path):
-    """The figure of a sweep directory, from the sweep plotter (issue 8)."""
+def plot_sweep(path: Path, out: Path) -> None:
+    """Draw a sweep directory into ``out`` with the sweep plotter (issue 8):
+    ``gyrocompass_sim.sweep_plot.plot_sweep(sweep_dir, out_png)``, whose ValueError
+    (SweepPlotError) is bad input."""
     try:
         module = importlib.import_module(SWEEP_PLOT_MODULE)
     except ModuleNotFoundError as error:
         if error.name != SWEEP_PLOT_MODULE:
             raise
-        raise PlotInputError(f'{path} is a sweep directory ({SWEEP_RESULTS}), but this version cannot '
-                             'plot sweeps yet') from None
+        raise PlotInputError(f'{path} is a sweep directory ({SWEEP_RESULTS}), but this installation cannot '
+                             'plot sweeps') from None
     try:
-        return module.build_sweep_figure(path)
+        module.plot_sweep(path, out)
     except ValueError as error:
         raise PlotInputError(_one_line(error)) from None
+    except OSError as error:
+        raise PlotInputError(f'cannot write {out}: {error.strerror or error}') from None
 
 
 def _one_line(error: BaseException) -> str:
@@ -162,7 +172,8 @@ def read_bag(files: list[Path], topics, max_messages: int):
         readers = []
         for path in files:
             streams.append(path.open('rb'))
-            readers.append((path, make_reader(streams[-1], decoder_factories=[factory])))
+            with _as_bad_input(path):
+                readers.append((path, make_reader(streams[-1], decoder_factories=[factory])))
         counts = dict.fromkeys(topics, 0)
         for path, reader in readers:
             with _as_bad_input(path):
