@@ -67,17 +67,18 @@ class EmbeddedDecoder:
         return message, reader.decoded_bytes()
 
     def canonical(self, data: bytes) -> bytes:
-        """``data`` with every alignment padding byte (and any trailing byte) set to zero.
+        """The bytes the definition accounts for, with every alignment padding byte zeroed.
 
-        rclpy's serializer (Fast CDR) leaves padding bytes uninitialised, so two serializations
-        of one message can differ there; their canonical forms do not.
+        Two serializations of one message may differ where the definition does not speak:
+        rclpy's serializer (Fast CDR) leaves padding bytes uninitialised, and Fast DDS pads a
+        payload to a multiple of 4 bytes on the wire (what a recorder receives). Their
+        canonical forms are equal.
         """
         reader = _padding_recorder_class()(data)
         self._read_complex_type(self._root, self._msgdefs, reader, self._classes)
-        out = bytearray(data)
+        out = bytearray(data[:reader.decoded_bytes()])
         for start, end in reader.padding:
             out[start:end] = bytes(end - start)
-        out[reader.decoded_bytes():] = bytes(len(out) - reader.decoded_bytes())
         return bytes(out)
 
 

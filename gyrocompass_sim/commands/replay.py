@@ -7,7 +7,9 @@ spacing divided by ``--rate``. ``--clock HZ`` (``--clock`` alone: 40 Hz, as ros2
 publishes ``/clock`` with the playback position in the bag's log time, so that nodes run with
 ``use_sim_time:=true`` follow the bag. ``--start-offset S`` starts S seconds (of bag time) after
 the first message; ``--loop`` plays again from there until interrupted; ``--delay S`` waits S
-seconds of wall time before each pass (for subscribers to be discovered).
+seconds of wall time before each pass; ``--wait-for-subscribers`` does not start before every
+replayed topic has a matched subscriber (so that nothing is published into the void while
+discovery is still under way).
 
 Exit status: 0 at the end of the bag or when stopped by SIGINT/SIGTERM; 2 on bad input (one
 line on stderr): a file that is not a readable ROS 2 bag, a topic the bag does not hold, a type
@@ -65,6 +67,8 @@ def register(subparsers) -> None:
                              'not published unless given')
     parser.add_argument('--delay', type=_non_negative, default=0.0, metavar='S',
                         help='wait S seconds of wall time before each pass (default 0)')
+    parser.add_argument('--wait-for-subscribers', action='store_true',
+                        help='start only once every replayed topic has a matched subscriber')
     parser.set_defaults(func=run)
 
 
@@ -127,6 +131,13 @@ class Player:
             if self._clock_period_s is not None:
                 step = min(step, max(self._next_clock - now, 0.0))
             time.sleep(step)
+
+    def wait_for_subscribers(self) -> None:
+        """Return once every publisher (but /clock's) has a matched subscription."""
+        while not all(p.get_subscription_count() for p in self.publishers.values()):
+            if self.stop_requested:
+                raise _Stop
+            time.sleep(_MAX_SLEEP_S)
 
     def play_once(self, delay_s: float) -> None:
         """One pass over the bag, from the start offset to the end."""
@@ -197,6 +208,8 @@ def _play(bag, topics: set[str] | None, args: argparse.Namespace) -> int:
 
         for number in (signal.SIGINT, signal.SIGTERM):
             signal.signal(number, stop)
+        if args.wait_for_subscribers:
+            player.wait_for_subscribers()
         while True:
             published = player.published
             player.play_once(args.delay)

@@ -111,6 +111,8 @@ def test_canonical_form_ignores_padding_and_only_padding():
     padded = bytearray(data)
     padded[model_end] = 0xAA
     assert decoder.canonical(bytes(padded)) == decoder.canonical(bytes(data))
+    # Fast DDS pads a payload to a multiple of 4 bytes on the wire.
+    assert decoder.canonical(bytes(data) + b'\x00\x00\x00') == decoder.canonical(bytes(data))
     changed = bytearray(data)
     changed[model_end + 1] ^= 1  # the first byte of true_heading
     assert decoder.canonical(bytes(changed)) != decoder.canonical(bytes(data))
