@@ -246,8 +246,9 @@ def free_oscillation_amplitude_rad(alpha1_mps, delta1_mps, beta_rad, gamma_rad, 
 def segment_spans(t_s, segment_index, segment_kind, speed_mps=None, rate_of_turn_rad_s=None) -> tuple:
     """The segments seen on the motion stream: runs of equal ``segment_index``.
 
-    A segment ends where the next one starts (its first sample); the last one at the last
-    sample. Arrays of shape (n,), in time order; ``segment_kind`` a sequence of str.
+    A segment ends where the next one starts (its first sample, which gives its end speed);
+    the last one at the last sample, and one that starts there is left out. Arrays of
+    shape (n,), in time order; ``segment_kind`` a sequence of str.
     """
     t = np.asarray(t_s, dtype=float)
     index = np.asarray(segment_index)
@@ -256,12 +257,14 @@ def segment_spans(t_s, segment_index, segment_kind, speed_mps=None, rate_of_turn
     starts = np.concatenate(([0], np.flatnonzero(np.diff(index) != 0) + 1))
     ends = np.concatenate((starts[1:], [t.size]))
     spans = []
-    for k, (i, j) in enumerate(zip(starts, ends)):
-        end_s = float(t[j]) if j < t.size else float(t[-1])
+    for i, j in zip(starts, ends):
+        last = min(j, t.size - 1)     # the next segment's first sample: where this one ended
+        if t[last] <= t[i]:
+            continue                  # a segment that only starts at the last sample
         rate = float(rate_of_turn_rad_s[i]) if rate_of_turn_rad_s is not None else 0.0
         v0 = float(speed_mps[i]) if speed_mps is not None else 0.0
-        v1 = float(speed_mps[j - 1]) if speed_mps is not None else 0.0
-        spans.append(SegmentSpan(int(index[i]), str(segment_kind[i]), float(t[i]), end_s, rate, v0, v1))
+        v1 = float(speed_mps[last]) if speed_mps is not None else 0.0
+        spans.append(SegmentSpan(int(index[i]), str(segment_kind[i]), float(t[i]), float(t[last]), rate, v0, v1))
     return tuple(spans)
 
 
@@ -363,7 +366,7 @@ def describe_manoeuvres(spans) -> str:
 def describe_scenario(scenario, name: str, config_hash: str, shown_spans=()) -> tuple[str, str]:
     """(title, subtitle) naming a run of a :class:`gyrocompass_sim.scenario.Scenario`:
     the bag's name and configuration hash; the model, start, damping, initial error and
-    the manoeuvres (those of ``shown_spans``, the segments the run reached)."""
+    the manoeuvres (those of ``shown_spans``, the segments the recording reached)."""
     title = f'{name} — configuration {config_hash[:12]}'
     start = scenario.start
     gyro = scenario.gyro
@@ -387,10 +390,12 @@ def describe_scenario(scenario, name: str, config_hash: str, shown_spans=()) -> 
              f'{speed_kn:.3g} kn' if speed_kn > 0.0 else f'moored at {_latitude(start.latitude_rad)}')
     parts = [f'model {scenario.model}', where, damping,
              f'initial azimuth error {math.degrees(gyro.initial_alpha_rad):+.3g}°']
-    moving = [s for s in shown_spans if s.kind != 'cruise' or len(shown_spans) > 1]
-    if scenario.segments and moving:
-        return title, ' · '.join(parts) + '\nmanoeuvres: ' + describe_manoeuvres(shown_spans)
-    return title, ' · '.join(parts + ['no manoeuvres'])
+    if not scenario.segments or not shown_spans:
+        return title, ' · '.join(parts + ['no manoeuvres'])
+    manoeuvres = describe_manoeuvres(shown_spans)
+    if shown_spans[-1].end_s < scenario.route.maneuvers_duration_s:
+        manoeuvres += ' … (the recording ends here)'
+    return title, ' · '.join(parts) + '\nmanoeuvres: ' + manoeuvres
 
 
 def describe_trace(state: StateSeries, motion: MotionSeries | None, spans, name: str,
@@ -440,7 +445,8 @@ def build_figure(data: RunFigureData):
     fig = Figure(figsize=(FIGURE_WIDTH_IN, sum(rows) + 1.2), dpi=DPI, layout='constrained')
     FigureCanvasAgg(fig)
     grid = fig.add_gridspec(len(rows), 1, height_ratios=rows)
-    fig.suptitle(data.title + '\n' + _wrap(data.subtitle), fontsize=12)
+    subtitle = data.subtitle + ''.join(f'\nnote: {note}' for note in data.notes)
+    fig.suptitle(data.title + '\n' + _wrap(subtitle), fontsize=12)
 
     t = data.state.t_s
     duration = float(t[-1] - min(t[0], 0.0)) if t.size else 0.0
@@ -461,9 +467,6 @@ def build_figure(data: RunFigureData):
         first.set_xlim(t[0] / scale[0], t[-1] / scale[0])
     if extra:
         _extra_row(fig, grid[len(time_panels)], extra, data)
-    if data.notes:
-        fig.text(0.005, 0.002, _wrap('; '.join(data.notes), 200), fontsize=8, color='0.35',
-                 ha='left', va='bottom')
     return fig
 
 

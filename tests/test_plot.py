@@ -79,11 +79,14 @@ def test_predicted_amplitude_is_piecewise_exponential():
 
 def test_segment_spans_are_the_runs_of_the_segment_index():
     t = np.arange(8.0)
-    spans = plot.segment_spans(t, [0, 0, 1, 1, 1, 2, 2, 2], ['cruise'] * 2 + ['turn'] * 3 + ['cruise'] * 3,
-                               speed_mps=np.full(8, 5.0), rate_of_turn_rad_s=np.array([0, 0, .1, .1, .1, 0, 0, 0]))
+    kinds = ['cruise'] * 2 + ['turn'] * 2 + ['accelerate'] * 3 + ['cruise']
+    spans = plot.segment_spans(t, [0, 0, 1, 1, 2, 2, 2, 3], kinds, speed_mps=np.array([5, 5, 5, 5, 5, 4, 3, 2.5]),
+                               rate_of_turn_rad_s=np.array([0, 0, .1, .1, 0, 0, 0, 0]))
+    # segment 3 only starts at the last sample: not a span; segment 2 ends at 2.5 m/s, where 3 starts
     assert [(s.index, s.kind, s.start_s, s.end_s) for s in spans] == [
-        (0, 'cruise', 0.0, 2.0), (1, 'turn', 2.0, 5.0), (2, 'cruise', 5.0, 7.0)]
+        (0, 'cruise', 0.0, 2.0), (1, 'turn', 2.0, 4.0), (2, 'accelerate', 4.0, 7.0)]
     assert spans[1].rate_of_turn_rad_s == 0.1
+    assert (spans[2].start_speed_mps, spans[2].end_speed_mps) == (5.0, 2.5)
 
 
 # --- Floquet multipliers -------------------------------------------------------------------
