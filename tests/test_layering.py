@@ -10,7 +10,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / 'gyrocompass_sim'
 CORE = sorted(p for p in (PACKAGE / 'physics').glob('*.py'))
 # Below the adapters: the modules the batch mode and the CLI build on without a graph.
-ROS_FREE = CORE + [PACKAGE / name for name in ('params.py', 'scenario.py', 'simulator.py', 'noise.py', 'nmea.py')]
+ROS_FREE = CORE + [PACKAGE / name for name in ('params.py', 'scenario.py', 'simulator.py', 'noise.py', 'nmea.py',
+                                              'report.py', 'plot.py', 'stability_report.py')]
 
 
 def imported_modules(path: Path):
