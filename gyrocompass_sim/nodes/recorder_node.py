@@ -31,6 +31,7 @@ import datetime
 import functools
 import signal
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +63,8 @@ ROS_OWN_PARAMETERS = frozenset(('use_sim_time', 'start_type_description_service'
 _MAX_SPLIT_BYTES = 2**62
 # How long a stop signal may wait for the executor to return to Python.
 _SIGNAL_LATENCY_S = 0.1
+# How long messages already received are still taken after a stop signal.
+_DRAIN_S = 0.2
 
 
 class ParameterError(ValueError):
@@ -259,7 +262,13 @@ class _StopRequest:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run gyrocompass_sim recorder_node``."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as err:  # noqa: BLE001 - rcl's argument errors come as RCLError
+        message = str(err).strip().splitlines()
+        print(f'{NODE_NAME}: error: {message[0] if message else type(err).__name__}',
+              file=sys.stderr)
+        return 2
     stop = _StopRequest()
     # rclpy's EventsExecutor (rclpy 7.1) never returns from spin() on SIGINT/SIGTERM and its
     # spin_once() fails, so the single-threaded executor is used.
@@ -271,6 +280,10 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=_SIGNAL_LATENCY_S)
+        # Take what had arrived when the signal came, then finish the bag.
+        drain_until = time.monotonic() + _DRAIN_S
+        while rclpy.ok() and time.monotonic() < drain_until:
+            executor.spin_once(timeout_sec=_DRAIN_S / 10)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BagError, ParameterError, OSError) as err:

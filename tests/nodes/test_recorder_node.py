@@ -1,0 +1,206 @@
+"""recorder_node, run as ROS runs it: records what a publisher sends, ends cleanly on signals.
+
+The publishers live in this process (one node for the module, in a ROS domain of its own, UDP
+on loopback); the recorder is the installed ``recorder_node`` executable.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from gyrocompass_sim.bag.check import structure_differences
+from gyrocompass_sim.bag.reader import BagReader, message_class
+from gyrocompass_sim.bag.samples import sample
+from gyrocompass_sim.bag.schema import type_hash
+
+RECORDER = Path(__file__).resolve().parents[2] / 'install/gyrocompass_sim/lib/gyrocompass_sim/recorder_node'
+SIM_NODE = 'recorder_test_sim'
+SIM_PARAMETERS = {'latitude_deg': 60.0, 'model': 'koshlyakov', 'seed': 11,
+                  'segments': ['cruise', 'turn']}
+COUNT = 30  # messages per topic
+# Below 102: those domains' ports stay out of Linux's ephemeral port range.
+DOMAIN_ID = random.Random(os.getpid() + 1).randrange(40, 100)
+# Fast DDS's shared-memory ports are shared by all the machine's processes whatever the
+# domain; UDP on loopback keeps this test to itself.
+TRANSPORT_ENV = {'ROS_DOMAIN_ID': str(DOMAIN_ID), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+pytestmark = pytest.mark.skipif(not RECORDER.exists(), reason='the workspace is not built')
+
+
+class Simulation:
+    """The publishing side: one node with parameters (the 'configuration'), spun in a thread."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        saved = {k: os.environ.get(k) for k in TRANSPORT_ENV}
+        os.environ.update(TRANSPORT_ENV)  # read when the DDS participant is created
+        try:
+            rclpy.init(context=self.context, domain_id=DOMAIN_ID)
+            self.node = rclpy.create_node(SIM_NODE, context=self.context)
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+        for name, value in SIM_PARAMETERS.items():
+            self.node.declare_parameter(name, value)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                self.executor.spin_once(timeout_sec=0.02)
+
+    def publisher(self, type_name: str, topic: str, qos: QoSProfile = RELIABLE):
+        with self._lock:
+            return self.node.create_publisher(message_class(type_name), topic, qos)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture(scope='module')
+def simulation():
+    sim = Simulation()
+    yield sim
+    sim.close()
+
+
+def _start_recorder(output: Path, *parameters: str) -> subprocess.Popen:
+    args = [str(RECORDER), '--ros-args', '-p', f'output:={output}',
+            '-p', f'config_node:=/{SIM_NODE}', '-p', 'discovery_period_s:=0.1']
+    for parameter in parameters:
+        args += ['-p', parameter]
+    return subprocess.Popen(args, env=dict(os.environ, **TRANSPORT_ENV),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_subscriber(publishers, recorder: subprocess.Popen, timeout_s: float = 30) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not all(p.get_subscription_count() for p in publishers):
+        assert recorder.poll() is None, recorder.communicate()
+        assert time.monotonic() < deadline, 'the recorder did not subscribe'
+        time.sleep(0.05)
+
+
+def _as_sent(received: list[bytes], sent: list[bytes]) -> bool:
+    """Each recorded payload is the sent one, padded by DDS to a multiple of 4 bytes."""
+    return len(received) == len(sent) and all(
+        got[:len(raw)] == raw and got[len(raw):] == bytes(len(got) - len(raw))
+        and len(got) - len(raw) < 4 for got, raw in zip(received, sent))
+
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
+def test_records_what_is_published_and_finishes_on_a_signal(simulation, tmp_path, stop_signal):
+    prefix = f'/rec_{stop_signal.name.lower()}'
+    named, discovered, ignored = f'{prefix}/heading', f'{prefix}/gyro/state', f'{prefix}/other'
+    heading = simulation.publisher('gyrocompass_msgs/msg/Heading', named)
+    state = simulation.publisher('gyrocompass_msgs/msg/GyroState', discovered)
+    other = simulation.publisher('std_msgs/msg/String', ignored)
+    bag = tmp_path / 'run'
+    recorder = _start_recorder(bag, f"topics:=['{named}']",
+                               f"discover_prefixes:=['{prefix}/gyro/']",
+                               'flush_interval_s:=0.5')
+    try:
+        _wait_for_subscriber([heading, state], recorder)
+        sent = {named: [], discovered: []}
+        for k in range(COUNT):
+            for publisher, topic in ((heading, named), (state, discovered)):
+                data = serialize_message(sample(f'/gyrocompass/{topic.split("/")[-1]}', k, k))
+                publisher.publish(data)
+                sent[topic].append(data)
+            other.publish(serialize_message(sample('/gyrocompass/nmea', k, k)))
+            time.sleep(0.01)
+        for publisher in (heading, state):
+            assert publisher.wait_for_all_acked(Duration(seconds=10))
+        recorder.send_signal(stop_signal)
+        _, err = recorder.communicate(timeout=30)
+    finally:
+        recorder.kill()
+    assert recorder.returncode == 0, err
+    assert 'Traceback' not in err
+    with BagReader(bag) as reader:
+        assert structure_differences(reader) == []
+        assert set(reader.topics) == {named, discovered}
+        assert reader.config == SIM_PARAMETERS
+        for topic, type_name in ((named, 'gyrocompass_msgs/msg/Heading'),
+                                 (discovered, 'gyrocompass_msgs/msg/GyroState')):
+            info = reader.topics[topic]
+            assert info.type == type_name and info.type_description_hash == type_hash(type_name)
+            assert [q.reliability for q in info.offered_qos_profiles] == ['reliable']
+            messages = list(reader.messages([topic]))
+            assert _as_sent([m.data for m in messages], sent[topic])
+            times = [m.log_time_ns for m in messages]
+            assert times == sorted(times)
+            # Log time is the receive time on the wall clock: within the test's run.
+            assert abs(times[-1] - time.time_ns()) < 60e9
+
+
+def test_log_time_is_simulation_time_with_use_sim_time(simulation, tmp_path):
+    topic = '/rec_simtime/heading'
+    heading = simulation.publisher('gyrocompass_msgs/msg/Heading', topic)
+    clock = simulation.publisher('rosgraph_msgs/msg/Clock', '/clock')
+    sim_ns = 1_234 * 1_000_000_000
+    bag = tmp_path / 'run'
+    recorder = _start_recorder(bag, f"topics:=['{topic}']", "discover_prefixes:=['']",
+                               'use_sim_time:=true', "config_node:=''")
+    try:
+        _wait_for_subscriber([heading, clock], recorder)
+        for _ in range(20):  # the recorder's clock takes the time from the first it receives
+            clock.publish(Clock(clock=sample('/clock', 0, sim_ns).clock))
+            time.sleep(0.02)
+        assert clock.wait_for_all_acked(Duration(seconds=10))
+        time.sleep(0.3)
+        for k in range(5):
+            heading.publish(sample('/gyrocompass/heading', k, k))
+        assert heading.wait_for_all_acked(Duration(seconds=10))
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=30)
+    finally:
+        recorder.kill()
+    assert recorder.returncode == 0, err
+    with BagReader(bag) as reader:
+        assert [m.log_time_ns for m in reader.messages([topic])] == [sim_ns] * 5
+        assert reader.config is None
+
+
+@pytest.mark.parametrize('parameter, message', [
+    ('qos:=sometimes', "parameter qos is 'sometimes', not one of ('reliable', 'sensor_data')"),
+    ('flush_interval_s:=5.0', 'flush_interval_s'),
+    ('config_node:=', "Couldn't parse parameter override rule"),
+])
+def test_a_bad_parameter_is_one_line_and_exit_2(tmp_path, parameter, message):
+    recorder = _start_recorder(tmp_path / 'run', parameter)
+    _, err = recorder.communicate(timeout=30)
+    assert recorder.returncode == 2
+    last = err.strip().splitlines()[-1]
+    assert last.startswith('recorder_node: error: ') and message in last
+    assert 'Traceback' not in err
+    assert not (tmp_path / 'run').exists()
