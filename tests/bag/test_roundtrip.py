@@ -197,6 +197,24 @@ def test_split_by_duration_gives_files_shorter_than_the_limit(tmp_path):
     with BagReader(tmp_path / 'b') as reader:
         times = [m.log_time_ns for m in reader.messages()]
     assert times == sorted(times) and len(times) == 100
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / 'b']) as reader:
+        assert [t for _, t, _ in reader.messages()] == times
+
+
+def test_writing_to_an_unknown_topic_or_after_close_is_an_error(tmp_path):
+    from gyrocompass_sim.bag.errors import BagError, BagExistsError, UnknownTopicError
+
+    writer = BagWriter(tmp_path / 'b')
+    writer.add_topic('/gyrocompass/heading', 'gyrocompass_msgs/msg/Heading')
+    with pytest.raises(UnknownTopicError):
+        writer.write('/gyrocompass/imu', b'\x00\x01\x00\x00', 1)
+    writer.close()
+    with pytest.raises(BagError):
+        writer.write('/gyrocompass/heading', b'\x00\x01\x00\x00', 2)
+    with pytest.raises(BagExistsError):
+        BagWriter(tmp_path / 'b')
 
 
 def test_split_by_size_keeps_files_near_the_limit(tmp_path):

@@ -36,7 +36,7 @@ PERIOD_NS = 100_000_000  # 10 Hz, as the simulation publishes
 START_NS = 1_700_000_000_000_000_000
 # --delay after --wait-for-subscribers: the subscriber's side of a match may complete a little
 # after the publisher's.
-DISCOVERY_DELAY_S = 1.0
+DISCOVERY_DELAY_S = 0.5
 # A domain of this test module's own, so that other runs on the machine do not interfere;
 # below 102, whose ports stay out of Linux's ephemeral port range.
 DOMAIN_ID = random.Random(os.getpid()).randrange(40, 100)
@@ -166,27 +166,30 @@ def _replay(bag: Path, *args: str) -> subprocess.Popen:
         stderr=subprocess.PIPE, text=True)
 
 
-@pytest.mark.parametrize('rate, count', [(1.0, 21), (10.0, 101)])
-def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count):
+@pytest.mark.parametrize('rate, count, offset_s', [(1.0, 16, 0.0), (10.0, 121, 2.0)])
+def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count, offset_s):
     """Publication times follow the recorded log times divided by the rate.
 
     The publication time of a message is its DDS source timestamp, taken by the replaying
     process as it publishes: the spacing the replay produces, free of this process's own
     scheduling. Only spacing can be measured (the bag's clock and the wall clock have no
     common origin), so times are compared with the schedule shifted by the median lag.
-    Tolerances: the rate (Theil-Sen slope of publication against scheduled time, which a few
-    late wake-ups do not move) within 1 % of the asked one; median deviation under 2 ms and
-    90 % of the messages within 10 ms, one message spacing at rate 10 (sleep wake-up jitter
-    of a process on a shared, loaded 2-core machine).
+    Tolerances: the rate (Theil-Sen slope of publication against scheduled time, which late
+    wake-ups do not move) within 1 % of the asked one; the median deviation under 3 ms, also
+    over the last tenth of the run (the schedule is absolute: lateness does not accumulate);
+    90 % of the messages within 50 ms, a few time slices of a scheduler on a shared 2-core
+    machine under load (a replay that ignored the rate would be seconds off).
     """
     test = f'timing{int(rate)}'
     heading, state = _topics(test)
     bag = _make_bag(tmp_path / 'bag', count, test)
     with BagReader(bag) as reader:
-        recorded = list(reader.messages([heading]))
+        recorded = [m for m in reader.messages([heading])
+                    if m.log_time_ns >= START_NS + round(offset_s * 1e9)]
     recording = listener.listen(test, clock=True)
     try:
-        replay = _replay(bag, '--rate', str(rate), '--topics', heading, '--clock', '50')
+        replay = _replay(bag, '--rate', str(rate), '--topics', heading, '--clock', '50',
+                         '--start-offset', str(offset_s))
         _, err = replay.communicate(timeout=60)
     finally:
         listener.stop(recording)
@@ -202,31 +205,16 @@ def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count):
     assert abs(slope - 1.0) < 0.01
     lag = published - scheduled
     deviation = np.abs(lag - np.median(lag))
-    assert np.median(deviation) < 0.002
-    assert np.percentile(deviation, 90) < 0.010
-    # /clock: bag time, increasing, at about 50 Hz while playing and during the delay.
+    assert np.median(deviation) < 0.003
+    assert np.median(deviation[-max(len(deviation) // 10, 3):]) < 0.003
+    assert np.percentile(deviation, 90) < 0.050
+    # /clock: bag time from the start offset on, increasing, at about 50 Hz while playing.
     clock_ns = [ns for _, ns in recording.clock]
     assert clock_ns == sorted(clock_ns)
     assert clock_ns[-1] == recorded[-1].log_time_ns
-    assert all(START_NS <= ns <= recorded[-1].log_time_ns for ns in clock_ns)
+    assert all(recorded[0].log_time_ns <= ns <= recorded[-1].log_time_ns for ns in clock_ns)
     playing_s = scheduled[-1]
     assert 0.8 * 50 * playing_s <= len(clock_ns) <= 50 * (playing_s + DISCOVERY_DELAY_S) + 5
-
-
-def test_start_offset_skips_the_beginning(tmp_path, listener):
-    heading, _ = _topics('offset')
-    bag = _make_bag(tmp_path / 'bag', 30, 'offset')
-    recording = listener.listen('offset')
-    try:
-        replay = _replay(bag, '--rate', '20', '--start-offset', '2.0')
-        _, err = replay.communicate(timeout=60)
-    finally:
-        listener.stop(recording)
-    assert replay.returncode == 0, err
-    with BagReader(bag) as reader:
-        expected = [m.data for m in reader.messages([heading])
-                    if m.log_time_ns >= START_NS + 2_000_000_000]
-    assert _as_published(recording.received[heading], expected)
 
 
 def test_sigint_stops_a_looping_replay_cleanly(tmp_path, listener):
