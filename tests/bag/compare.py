@@ -1,4 +1,4 @@
-"""Field-by-field comparison of ROS messages from different libraries (rclpy, rosbags, mcap_ros2)."""
+"""Field-by-field, NaN-aware comparison of messages decoded by rclpy, rosbags or mcap_ros2."""
 
 from __future__ import annotations
 
@@ -32,5 +32,7 @@ def differences(expected, actual, path: str = '') -> list[str]:
             out += differences(e, a, f'{path}[{i}]')
         return out
     if isinstance(expected, float) and math.isnan(expected):
-        return [] if isinstance(actual, float) and math.isnan(actual) else [f'{path}: {actual!r}, expected nan']
+        if isinstance(actual, float) and math.isnan(actual):
+            return []
+        return [f'{path}: {actual!r}, expected nan']
     return [] if expected == actual else [f'{path}: {actual!r}, expected {expected!r}']

@@ -27,7 +27,8 @@ from gyrocompass_sim.bag.reader import BagReader, message_class
 from gyrocompass_sim.bag.samples import sample
 from gyrocompass_sim.bag.schema import type_hash
 
-RECORDER = Path(__file__).resolve().parents[2] / 'install/gyrocompass_sim/lib/gyrocompass_sim/recorder_node'
+RECORDER = (Path(__file__).resolve().parents[2]
+            / 'install/gyrocompass_sim/lib/gyrocompass_sim/recorder_node')
 SIM_NODE = 'recorder_test_sim'
 SIM_PARAMETERS = {'latitude_deg': 60.0, 'model': 'koshlyakov', 'seed': 11,
                   'segments': ['cruise', 'turn']}
