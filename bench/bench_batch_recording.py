@@ -1,0 +1,226 @@
+"""Benchmark: the batch mode recording 24 simulated hours at 10 Hz, against the serialize+write floor.
+
+The run: ``config/default.yaml`` (a moored ship at 45 N, noise on) for ``BATCH_HOURS`` simulated
+hours at 10 Hz, NMEA off, so the bag holds heading, imu, state and ship motion: 4 messages a
+sample, 3 456 004 messages for 24 h. It runs in a process of its own
+(``python -m bench.bench_batch_recording child ...``) through ``gyrocompass_sim.batch.run_to_bag``,
+whose progress callback samples the process's RSS after every block (60 s of simulation), so
+the memory curve is the batch mode's alone.
+
+The floor (the baseline): the first ``FLOOR_HOURS`` of the same scenario's messages, built
+beforehand by the same Simulator and MessageFactory, then timed through ``serialize_message``
+plus a plain ``mcap.writer.Writer`` with zstd chunks (the mcap defaults: 1 MiB chunks) into a
+file on the same file system: what any recorder of these messages must at least spend.
+``ratio`` = batch messages/s / floor messages/s; the goal is >= 0.5.
+
+Both sides are timed on the wall clock (``value``, ``baseline``: messages/s) and on the CPU
+clock of their process; ``ratio`` is taken on CPU time, which the other work on a shared
+machine perturbs far less than wall time (``ratio_wall_clock`` is given too).
+
+``breakdown_cpu_us_per_message``: the floor's messages again, stage by stage (simulator,
+MessageFactory, stability monitor, serialize_message, BagWriter.write, plain mcap add_message),
+CPU microseconds per message of the four main topics, so a ratio below the goal says where
+the time goes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+BATCH_HOURS = float(os.environ.get('BENCH_BATCH_HOURS', '24'))
+FLOOR_HOURS = 1.0  # 144 004 messages: ~120 MiB of message objects held at once
+RATE_HZ = 10.0
+GOAL = 0.5
+
+
+def _scenario(hours: float):
+    from bench.common import scenario_values
+    from gyrocompass_sim.scenario import scenario_from_parameters
+
+    return scenario_from_parameters(scenario_values('default.yaml', duration_s=hours * 3600.0,
+                                                    publish_rate_hz=RATE_HZ, **{'nmea.rate_hz': 0.0}))
+
+
+class _Clock:
+    """Wall and CPU time of this process since it was made (CPU time is what a shared machine
+    perturbs least: the ratio is taken on it, the messages/s on the wall clock)."""
+
+    def __init__(self):
+        self.wall0, self.cpu0 = time.perf_counter(), time.process_time()
+
+    def read(self) -> tuple:
+        return time.perf_counter() - self.wall0, time.process_time() - self.cpu0
+
+
+def child(hours: float, bag_dir: str, out: str) -> int:
+    """The batch run itself, with its RSS sampled after every block."""
+    from bench.common import rss_bytes
+    from gyrocompass_sim.batch import run_to_bag
+
+    scenario = _scenario(hours)
+    pid = os.getpid()
+    clock = _Clock()
+    samples = [(0.0, rss_bytes(pid))]
+
+    def progress(n):
+        samples.append((clock.read()[0], rss_bytes(pid)))
+
+    result = run_to_bag(scenario, Path(bag_dir), 0, progress)
+    wall_s, cpu_s = clock.read()
+    Path(out).write_text(json.dumps({'messages': result.message_count, 'samples': result.sample_count,
+                                     'simulated_s': result.simulated_s, 'wall_s': wall_s, 'cpu_s': cpu_s,
+                                     'rss': samples}))
+    return 0
+
+
+def _mcap_writer(stream):
+    from mcap.writer import CompressionType, Writer
+
+    from gyrocompass_sim import topics
+
+    writer = Writer(stream, compression=CompressionType.ZSTD)
+    writer.start(profile='ros2', library='bench floor')
+    schema = writer.register_schema('gyrocompass_msgs/msg/GyroState', 'ros2msg', b'(the floor has no schema)')
+    channels = {name: writer.register_channel(name, 'cdr', schema) for name in topics.SIMULATION_TOPICS}
+    return writer, channels
+
+
+def _monitor_stage(scenario, messages) -> None:
+    """What the batch mode adds for /gyrocompass/stability and /diagnostics: the monitor fed with
+    every state and motion, a report every simulated second, its two messages serialised."""
+    from rclpy.serialization import serialize_message
+
+    from gyrocompass_sim import topics
+    from gyrocompass_sim.messages import diagnostic_array, stability_report_message
+    from gyrocompass_sim.stability_monitor import NODE_NAME, MonitorConfig, StabilityMonitor
+
+    config = MonitorConfig(scenario=scenario)
+    monitor = StabilityMonitor(config)
+    feed = {topics.STATE: monitor.on_state, topics.MOTION: monitor.on_motion}
+    next_ns = 0
+    for topic, msg, ns in messages:
+        while next_ns < ns:
+            output = monitor.report(next_ns)
+            if output.report is not None:
+                serialize_message(stability_report_message(output.report))
+            serialize_message(diagnostic_array(output, NODE_NAME, config.hardware_id))
+            next_ns += round(config.report_period_ns)
+        f = feed.get(topic)
+        if f is not None:
+            f(msg)
+
+
+def floor_and_breakdown(directory: Path) -> dict:
+    """Precompute FLOOR_HOURS of messages, time the floor, and each stage of the batch mode."""
+    from rclpy.serialization import serialize_message
+
+    from gyrocompass_sim import topics
+    from gyrocompass_sim.bag.writer import BagWriter
+    from gyrocompass_sim.batch import NODE_QOS
+    from gyrocompass_sim.messages import MessageFactory
+    from gyrocompass_sim.simulator import Simulator
+
+    scenario = _scenario(FLOOR_HOURS)
+    stages = {}
+    clock = _Clock()
+    blocks = list(Simulator(scenario))
+    stages['simulator'] = clock.read()
+    factory = MessageFactory(scenario, 0)
+    clock = _Clock()
+    messages = [m for block in blocks for m in factory.messages(block)]
+    stages['message_factory'] = clock.read()
+    n = len(messages)
+
+    # The floor: serialize + add_message of the precomputed messages, in one loop.
+    with open(directory / 'floor.mcap', 'wb') as stream:
+        writer, channels = _mcap_writer(stream)
+        add = writer.add_message
+        clock = _Clock()
+        for topic, msg, ns in messages:
+            add(channels[topic], ns, serialize_message(msg), ns)
+        writer.finish()
+        floor_wall_s, floor_cpu_s = clock.read()
+
+    try:
+        clock = _Clock()
+        _monitor_stage(scenario, messages)
+        stages['stability_monitor'] = clock.read()
+    except Exception as err:  # noqa: BLE001 - the monitor's API is young; the floor does not need it
+        stages['stability_monitor'] = f'{type(err).__name__}: {err}'
+
+    clock = _Clock()
+    serialized = [(topic, serialize_message(msg), ns) for topic, msg, ns in messages]
+    stages['serialize_message'] = clock.read()
+    del messages
+
+    with open(directory / 'plain.mcap', 'wb') as stream:
+        writer, channels = _mcap_writer(stream)
+        clock = _Clock()
+        for topic, data, ns in serialized:
+            writer.add_message(channels[topic], ns, data, ns)
+        writer.finish()
+        stages['plain_mcap_add_message'] = clock.read()
+
+    clock = _Clock()
+    with BagWriter(directory / 'bagwriter') as bag:
+        for name, type_name in topics.SIMULATION_TOPICS.items():
+            if name != topics.NMEA:
+                bag.add_topic(name, type_name, NODE_QOS[scenario.qos])
+        for topic, data, ns in serialized:
+            bag.write(topic, data, ns, ns)
+    stages['bag_writer_write'] = clock.read()
+
+    breakdown = {name: (round(v[1] / n * 1e6, 2) if isinstance(v, tuple) else v) for name, v in stages.items()}
+    return {'messages': n, 'wall_s': floor_wall_s, 'cpu_s': floor_cpu_s,
+            'breakdown_cpu_us_per_message': breakdown}
+
+
+def run() -> dict:
+    from bench.common import REPO, rss_growth
+
+    with tempfile.TemporaryDirectory(prefix='bench_batch_', dir=os.environ.get('BENCH_TMP')) as tmp:
+        tmp = Path(tmp)
+        out = tmp / 'child.json'
+        subprocess.run([sys.executable, '-m', 'bench.bench_batch_recording', 'child', str(BATCH_HOURS),
+                        str(tmp / 'bag'), str(out)], check=True, cwd=REPO, timeout=3600)
+        batch = json.loads(out.read_text())
+        bag_bytes = sum(p.stat().st_size for p in (tmp / 'bag').iterdir())
+        floor = floor_and_breakdown(tmp)
+    memory = rss_growth(batch['rss'], warmup_fraction=0.1)
+    rate_wall = batch['messages'] / batch['wall_s']
+    rate_cpu = batch['messages'] / batch['cpu_s']
+    floor_cpu = floor['messages'] / floor['cpu_s']
+    ratio = rate_cpu / floor_cpu
+    return {'batch_recording': {
+        'value': round(rate_wall), 'unit': 'messages/s',
+        'ratio': round(ratio, 3),
+        'ratio_meaning': 'batch-mode messages per CPU second / floor messages per CPU second (serialize_message '
+                         '+ plain mcap Writer.add_message with zstd chunks, of the same precomputed messages); '
+                         f'goal >= {GOAL}',
+        'baseline': round(floor['messages'] / floor['wall_s']),
+        'baseline_meaning': 'floor messages/s (wall clock)',
+        'goal_met': ratio >= GOAL,
+        'ratio_wall_clock': round(rate_wall / (floor['messages'] / floor['wall_s']), 3),
+        'messages_per_cpu_s': round(rate_cpu), 'floor_messages_per_cpu_s': round(floor_cpu),
+        'simulated_hours': BATCH_HOURS, 'rate_hz': RATE_HZ, 'messages': batch['messages'],
+        'wall_s': round(batch['wall_s'], 1), 'cpu_s': round(batch['cpu_s'], 1),
+        'real_time_factor': round(batch['simulated_s'] / batch['wall_s']),
+        'bag_mib': round(bag_bytes / 2**20, 1),
+        'rss_growth': None if memory['rss_growth'] is None else round(memory['rss_growth'], 4),
+        'rss_mib': {k: round(v, 1) for k, v in memory.items() if k.endswith('_mib')},
+        'floor_messages': floor['messages'],
+        'breakdown_cpu_us_per_message': floor['breakdown_cpu_us_per_message'],
+        'command': 'python -m bench batch_recording',
+    }}
+
+
+if __name__ == '__main__':
+    if len(sys.argv) >= 2 and sys.argv[1] == 'child':
+        sys.exit(child(float(sys.argv[2]), sys.argv[3], sys.argv[4]))
+    print(json.dumps(run(), indent=2))

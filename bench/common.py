@@ -1,0 +1,389 @@
+"""Helpers of the benchmarks: ROS processes on loopback in a private domain, RSS, timing, a receiver.
+
+Every process a benchmark starts gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a
+ROS domain of the benchmark run's own (:func:`ros_env`), so no traffic leaves the machine
+and no other ROS 2 graph on it (a test run, a developer's nodes) subscribes to the same topics.
+
+The receiver (``python -m bench.common receive ...``) is the subscriber "in another process"
+of the live benchmarks: raw subscriptions (no deserialisation: the stamp and the sequence
+number are read straight from the CDR bytes), reliable KEEP_ALL QoS (so the node's wait for
+acknowledgements paces it to this subscriber) on rclpy's EventsExecutor, the fastest Python
+executor here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+from pathlib import Path
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS_PATH = REPO / 'bench' / 'results.json'
+CONFIG_DIR = REPO / 'config'
+# Domains 150..229: apart from the test suite's (1..100, tests/conftest.py) and the default 0.
+_DOMAIN_BASE, _DOMAIN_SPAN = 150, 80
+
+
+def private_domain_id() -> int:
+    """This benchmark run's ROS domain: chosen once (from the pid) and inherited by its children."""
+    if 'GYRO_BENCH_DOMAIN_ID' not in os.environ:
+        os.environ['GYRO_BENCH_DOMAIN_ID'] = str(_DOMAIN_BASE + os.getpid() % _DOMAIN_SPAN)
+    return int(os.environ['GYRO_BENCH_DOMAIN_ID'])
+
+
+def ros_env(domain_id: int | None = None, **extra: str) -> dict:
+    """The environment of a ROS process started by a benchmark: loopback only, a private domain."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(private_domain_id() if domain_id is None else domain_id)
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    env.update(extra)
+    return env
+
+
+def use_private_domain() -> None:
+    """Put this process itself on loopback and in the private domain (before rclpy.init)."""
+    os.environ.update({k: ros_env()[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+
+
+def executable(name: str) -> str:
+    """An executable of the package, where ``ros2 run`` finds it (lib/gyrocompass_sim/)."""
+    try:
+        from ament_index_python.packages import get_package_prefix
+        prefix = Path(get_package_prefix('gyrocompass_sim'))
+    except Exception:  # noqa: BLE001 - not sourced: the workspace of this checkout
+        prefix = REPO / 'install' / 'gyrocompass_sim'
+    return str(prefix / 'lib' / 'gyrocompass_sim' / name)
+
+
+def ros_args(params_file: Path | str | None = None, **params) -> list:
+    """``--ros-args [--params-file F] -p name:=value ...``; dotted names as ``start__latitude_deg``."""
+    out = ['--ros-args']
+    if params_file is not None:
+        out += ['--params-file', str(params_file)]
+    for name, value in params.items():
+        name = name.replace('__', '.')
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, (list, tuple)):
+            text = '[' + ','.join(json.dumps(v) for v in value) + ']'
+        else:
+            text = str(value)
+        out += ['-p', f'{name}:={text}']
+    return out
+
+
+def start(argv: list, env: dict | None = None, log: Path | None = None, **kw) -> subprocess.Popen:
+    """Start a process (in this one's process group, so ``python -m bench`` can end a benchmark and
+    everything it started at once); output to ``log``, else discarded."""
+    out = open(log, 'w') if log is not None else subprocess.DEVNULL  # noqa: SIM115
+    try:
+        return subprocess.Popen(argv, env=env or ros_env(), stdout=out, stderr=subprocess.STDOUT, **kw)
+    finally:
+        if log is not None:
+            out.close()
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 20.0) -> int:
+    """Signal ``proc`` (and only it), wait for it; SIGKILL if it does not end in time."""
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def rss_bytes(pid: int) -> int | None:
+    """Resident set size of ``pid`` (VmRSS of /proc/<pid>/status), None once it has gone."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            for line in f:
+                if line.startswith('VmRSS:'):
+                    return int(line.split()[1]) * 1024
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    return None
+
+
+class RssSampler:
+    """Samples the RSS of some processes every ``period_s`` on a thread: ``samples[name]`` = [(t, bytes)]."""
+
+    def __init__(self, pids: dict, period_s: float = 1.0):
+        self.pids = dict(pids)
+        self.period_s = period_s
+        self.samples = {name: [] for name in self.pids}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._t0 = time.monotonic()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.sample()
+            self._stop.wait(self.period_s)
+
+    def sample(self) -> None:
+        t = time.monotonic() - self._t0
+        for name, pid in self.pids.items():
+            rss = rss_bytes(pid)
+            if rss is not None:
+                self.samples[name].append((t, rss))
+
+    def __enter__(self) -> RssSampler:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def rss_growth(samples: list, warmup_fraction: float = 0.2) -> dict:
+    """RSS growth over a run after its warm-up: (peak after warm-up - RSS at the end of warm-up) / that.
+
+    The warm-up (imports, DDS discovery, the first chunks and caches) is the first
+    ``warmup_fraction`` of the samples. Also reports the start and the peak.
+    """
+    if len(samples) < 2:
+        return {'rss_growth': None, 'samples': len(samples)}
+    values = [rss for _, rss in samples]
+    k = min(max(1, int(len(values) * warmup_fraction)), len(values) - 1)
+    base = values[k - 1]
+    peak = max(values[k:])
+    return {'rss_growth': (peak - base) / base, 'rss_after_warmup_mib': base / 2**20,
+            'rss_peak_mib': max(values) / 2**20, 'rss_end_mib': values[-1] / 2**20,
+            'rss_first_mib': values[0] / 2**20, 'samples': len(values)}
+
+
+def percentile(values, q: float) -> float:
+    """The q-th percentile (0..100), linear interpolation, of a non-empty sequence."""
+    s = sorted(values)
+    if not s:
+        return float('nan')
+    x = (len(s) - 1) * q / 100.0
+    i = int(x)
+    j = min(i + 1, len(s) - 1)
+    return s[i] + (s[j] - s[i]) * (x - i)
+
+
+def write_params_file(path: Path, values: dict, node: str = 'gyrocompass_node') -> Path:
+    """A ROS 2 parameter file with dotted names nested as the node's YAML files nest them."""
+    import yaml
+
+    tree: dict = {}
+    for name, value in values.items():
+        *parents, leaf = name.split('.')
+        node_tree = tree
+        for p in parents:
+            node_tree = node_tree.setdefault(p, {})
+        node_tree[leaf] = value
+    path.write_text(yaml.safe_dump({node: {'ros__parameters': tree}}, sort_keys=True))
+    return path
+
+
+def scenario_values(config: str = 'default.yaml', **overrides) -> dict:
+    """The parameter values of a scenario in config/, with overrides (dotted names)."""
+    from gyrocompass_sim.scenario import read_parameter_file
+
+    values = read_parameter_file(CONFIG_DIR / config)
+    values.update(overrides)
+    return values
+
+
+# --- the receiver (runs in its own process) -----------------------------------------------------
+
+STATE, MOTION, HEADING, IMU, STABILITY = ('/gyrocompass/state', '/ship/motion', '/gyrocompass/heading',
+                                          '/gyrocompass/imu', '/gyrocompass/stability')
+_SEQUENCED = (STATE, MOTION)
+
+
+def stamp_ns_of(raw: bytes) -> int:
+    """header.stamp of a CDR message that starts with a std_msgs/Header, ns."""
+    sec, nanosec = struct.unpack_from('<iI', raw, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def sequence_of(raw: bytes) -> int:
+    """The uint64 ``sequence`` right after the header (GyroState, ShipMotion), from the CDR bytes.
+
+    CDR: 4 bytes of encapsulation, the stamp (8), frame_id (uint32 length, the characters with
+    their NUL), then the uint64 aligned to 8 counted from the end of the encapsulation.
+    """
+    (n,) = struct.unpack_from('<I', raw, 12)
+    return struct.unpack_from('<Q', raw, 4 + ((12 + n + 7) // 8) * 8)[0]
+
+
+class _Track:
+    __slots__ = ('count', 'gaps', 'lost', 'duplicates', 'last_seq', 'first_recv_ns', 'last_recv_ns',
+                 'first_stamp_ns', 'last_stamp_ns', 'recv', 'stamps')
+
+    def __init__(self):
+        self.count = self.gaps = self.lost = self.duplicates = 0
+        self.last_seq = None
+        self.first_recv_ns = self.last_recv_ns = self.first_stamp_ns = self.last_stamp_ns = None
+        self.recv, self.stamps = [], []
+
+
+def _receive(args) -> int:
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.task import Future
+
+    from gyrocompass_sim.bag.reader import message_class
+
+    types = {HEADING: 'gyrocompass_msgs/msg/Heading', IMU: 'sensor_msgs/msg/Imu',
+             STATE: 'gyrocompass_msgs/msg/GyroState', MOTION: 'gyrocompass_msgs/msg/ShipMotion',
+             STABILITY: 'gyrocompass_msgs/msg/StabilityReport'}
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = Node('bench_receiver')
+    if args.qos == 'best_effort':
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    else:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+    tracks = {t: _Track() for t in args.topics}
+    keep = set(args.keep_times)
+    done = Future()
+    clock = time.time_ns if args.clock == 'wall' else time.monotonic_ns
+    last_wall = [time.monotonic()]
+    expect = args.expect
+
+    def make_callback(topic):
+        track = tracks[topic]
+        sequenced = topic in _SEQUENCED
+        keeping = topic in keep
+
+        def callback(raw):
+            now = clock()
+            track.count += 1
+            if track.first_recv_ns is None:
+                track.first_recv_ns = now
+            track.last_recv_ns = now
+            st = stamp_ns_of(raw)
+            if track.first_stamp_ns is None:
+                track.first_stamp_ns = st
+            track.last_stamp_ns = st
+            if keeping:
+                track.recv.append(now)
+                track.stamps.append(st)
+            if sequenced:
+                seq = sequence_of(raw)
+                last = track.last_seq
+                if last is not None:
+                    if seq == last + 1:
+                        pass
+                    elif seq > last + 1:
+                        track.gaps += 1
+                        track.lost += seq - last - 1
+                    else:
+                        track.duplicates += 1
+                track.last_seq = seq
+            if expect and track.count >= expect and topic == args.expect_topic and not done.done():
+                done.set_result(True)
+
+        return callback
+
+    # The state subscription last: the node waits for it to match, and by then the others
+    # (announced earlier in the same participant) have matched too.
+    for topic in sorted(args.topics, key=lambda t: t == STATE):
+        node.create_subscription(message_class(types[topic]), topic, make_callback(topic), qos, raw=True)
+
+    def on_timer():
+        total = sum(t.count for t in tracks.values())
+        if total != on_timer.last_total:
+            on_timer.last_total = total
+            last_wall[0] = time.monotonic()
+        idle = time.monotonic() - last_wall[0]
+        gone = total and node.count_publishers(args.expect_topic) == 0
+        if (gone and idle > 0.5) or idle > args.idle_timeout or (args.max_s and time.monotonic() - started > args.max_s):
+            if not done.done():
+                done.set_result(False)
+    on_timer.last_total = 0
+    started = time.monotonic()
+    node.create_timer(0.2, on_timer)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    if args.ready:
+        Path(args.ready).touch()
+    # With no timeout, EventsExecutor.spin_until_future_complete (rclpy 7.1) never runs a
+    # callback; with one it does. Signals are ours: rclpy's would leave spin hanging.
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda *_: done.done() or done.set_result(False))
+    while not done.done():
+        executor.spin_until_future_complete(done, timeout_sec=0.5)
+    out = {}
+    for topic, t in tracks.items():
+        out[topic] = {'count': t.count, 'gaps': t.gaps, 'lost': t.lost, 'duplicates': t.duplicates,
+                      'last_sequence': t.last_seq, 'first_recv_ns': t.first_recv_ns, 'last_recv_ns': t.last_recv_ns,
+                      'first_stamp_ns': t.first_stamp_ns, 'last_stamp_ns': t.last_stamp_ns}
+        if topic in keep:
+            out[topic]['recv_ns'] = t.recv
+            out[topic]['stamps_ns'] = t.stamps
+    Path(args.out).write_text(json.dumps(out))
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def receiver_argv(out: Path, topics=(HEADING, IMU, STATE, MOTION), *, keep_times=(), expect: int = 0,
+                  expect_topic: str = STATE, idle_timeout_s: float = 30.0, clock: str = 'monotonic',
+                  qos: str = 'reliable', ready: Path | None = None, max_s: float = 0.0) -> list:
+    argv = [sys.executable, '-m', 'bench.common', 'receive', '--out', str(out), '--topics', *topics,
+            '--expect', str(expect), '--expect-topic', expect_topic, '--idle-timeout', str(idle_timeout_s),
+            '--clock', clock, '--qos', qos, '--max-s', str(max_s)]
+    if keep_times:
+        argv += ['--keep-times', *keep_times]
+    if ready is not None:
+        argv += ['--ready', str(ready)]
+    return argv
+
+
+def wait_for_file(path: Path, timeout_s: float, proc: subprocess.Popen | None = None) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists():
+            return True
+        if proc is not None and proc.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return False
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='python -m bench.common')
+    sub = parser.add_subparsers(dest='command', required=True)
+    r = sub.add_parser('receive', help='subscribe raw and count, as the live benchmarks need')
+    r.add_argument('--out', required=True)
+    r.add_argument('--topics', nargs='+', required=True)
+    r.add_argument('--keep-times', nargs='*', default=[])
+    r.add_argument('--expect', type=int, default=0)
+    r.add_argument('--expect-topic', default=STATE)
+    r.add_argument('--idle-timeout', type=float, default=30.0)
+    r.add_argument('--max-s', type=float, default=0.0)
+    r.add_argument('--clock', choices=('wall', 'monotonic'), default='monotonic')
+    r.add_argument('--qos', choices=('reliable', 'best_effort'), default='reliable')
+    r.add_argument('--ready')
+    args = parser.parse_args(argv)
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        use_private_domain()
+    return _receive(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
