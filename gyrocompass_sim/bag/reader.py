@@ -117,7 +117,12 @@ class BagReader:
                         compression_mode=embedded.compression_mode)
             else:
                 raise BagError(f'{self.path} does not exist')
-            self.records = self.files[0].metadata_records()
+            # Metadata records by name, the first of each name over the files in order (a
+            # recorder may learn the configuration only after a split).
+            self.records: dict[str, dict[str, str]] = {}
+            for file in self.files:
+                for name, record in file.metadata_records().items():
+                    self.records.setdefault(name, record)
         except BaseException:
             self.close()
             raise

@@ -143,6 +143,10 @@ class BagWriter:
             raise ValueError('split limits must be >= 0 (0 means no split)')
         if flush_interval_ns <= 0 or chunk_size <= 0:
             raise ValueError('flush_interval_ns and chunk_size must be > 0')
+        compressions = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                        'none': CompressionType.NONE}
+        if compression not in compressions:
+            raise ValueError(f'compression {compression!r} is not one of {sorted(compressions)}')
         self.bag_dir = Path(bag_dir)
         if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
             raise BagExistsError(f'{self.bag_dir} already exists and is not an empty directory')
@@ -160,8 +164,7 @@ class BagWriter:
         self._split_max_duration_ns = split_max_duration_ns
         self._flush_interval_ns = flush_interval_ns
         self._chunk_size = min(chunk_size, split_max_bytes) if split_max_bytes else chunk_size
-        self._compression = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
-                             'none': CompressionType.NONE}[compression]
+        self._compression = compressions[compression]
         self._topics: dict[str, _Topic] = {}
         self._topic_counts: dict[str, int] = {}
         self._finished: list[FileInfo] = []

@@ -203,6 +203,21 @@ def test_split_by_duration_gives_files_shorter_than_the_limit(tmp_path):
         assert [t for _, t, _ in reader.messages()] == times
 
 
+def test_a_config_learnt_after_a_split_describes_the_whole_bag(tmp_path):
+    with BagWriter(tmp_path / 'b', split_max_duration_ns=1_000_000_000) as writer:
+        writer.add_topic('/gyrocompass/heading', 'gyrocompass_msgs/msg/Heading')
+        for k in range(30):
+            if k == 15:
+                writer.set_config({'seed': 5})
+            writer.write('/gyrocompass/heading', b'\x00\x01\x00\x00' + bytes(41),
+                         k * 100_000_000)
+    with BagReader(tmp_path / 'b') as reader:
+        assert len(reader.files) == 3
+        assert reader.config == {'seed': 5}
+        assert CONFIG_RECORD_NAME not in reader.files[0].metadata_records()
+        assert CONFIG_RECORD_NAME in reader.files[2].metadata_records()
+
+
 def test_writing_to_an_unknown_topic_or_after_close_is_an_error(tmp_path):
     from gyrocompass_sim.bag.errors import BagError, BagExistsError, UnknownTopicError
 
