@@ -41,7 +41,9 @@ def _digest(path: Path) -> dict[str, str]:
 
 
 def _check(capsys, *args) -> tuple[int, str, str]:
-    status = cli.main(['check', *map(str, args)])
+    """``gyrocompass check --only structure ARGS``: the synthetic bags here have no simulation
+    configuration to reproduce."""
+    status = cli.main(['check', *map(str, args), '--only', 'structure'])
     out, err = capsys.readouterr()
     return status, out, err
 
@@ -144,7 +146,8 @@ def test_bad_input_is_one_line_exit_2_and_left_unchanged(kind, sound_bag, tmp_pa
 
 def test_bad_input_in_a_real_process_gives_no_traceback(sound_bag, tmp_path):
     path = _truncated(sound_bag, tmp_path)
-    result = subprocess.run([sys.executable, '-m', 'gyrocompass_sim', 'check', str(path)],
+    result = subprocess.run([sys.executable, '-m', 'gyrocompass_sim', 'check', str(path),
+                             '--only', 'structure'],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert result.stderr.count('\n') == 1 and 'is truncated' in result.stderr
