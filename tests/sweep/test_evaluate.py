@@ -109,7 +109,10 @@ def test_max_error_after_manoeuvres_covers_only_the_stretches_after_them():
 
 def test_the_bag_of_a_point_reports_what_its_row_says(tmp_path):
     from gyrocompass_sim.sweep.evaluate import write_bag
-    values = dict(SETTLING, **{'publish_rate_hz': 0.02})
+    # Switched on at its equilibrium: settled at the first chance (t = 1 h), the settle point
+    # 3 h later. Short, since the batch mode also files a stability report every second.
+    values = dict(SETTLING, **{'publish_rate_hz': 0.02, 'duration_s': 4 * 3600.0,
+                               'gyro.initial_azimuth_error_deg': 0.0})
     h = config_hash(values)
     row = evaluate_point(values, h, Compute(stability=False, report=True, bag=True),
                          str(tmp_path / 'bags'))
@@ -118,7 +121,7 @@ def test_the_bag_of_a_point_reports_what_its_row_says(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'gyrocompass_sim', 'report', str(tmp_path / 'bags' / h), '--json'],
                          capture_output=True, text=True, timeout=120)
     rows = {r['name']: r['value'] for r in json.loads(out.stdout)['rows']}
-    assert rows['settling_time'] == row['report.settling_time_s']
+    assert rows['settling_time'] == row['report.settling_time_s'] == 3600.0
     # Both judge the published reading - true heading (the report wraps it with np.angle, the sweep
     # with wrap_pi: equal to a few ulp of the 0.2 rad errors).
     assert rows['settle_point_error'] == pytest.approx(row['report.settle_point_error_deg'], abs=1e-12)
