@@ -1,6 +1,7 @@
 """SWEEP.yaml parsing and validation: targets, ranges, draws, and every refusal in one line."""
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -158,3 +159,31 @@ def test_numbers_written_as_yaml_1_1_strings_are_numbers(write_sweep):
     sweep = load_sweep(write_sweep(axes_of("  - parameter: gyro.damping_b1\n    values: [1e-4, 2.5e-4]\n")))
     assert sweep.axes[0].values == (1e-4, 2.5e-4)
     assert not any(math.isnan(v) for v in sweep.axes[0].values)
+
+
+SHIPPED = Path(__file__).resolve().parents[2] / 'config' / 'sweeps'
+
+
+# settles: whether the first point settles within the 6 h of IMO A.424 (None: no report). The
+# damping sweep starts at b1 = b2 = 1e-4 1/s, a decay time of 1/b ~ 2.8 h: too weak for 6 h.
+@pytest.mark.parametrize('name, points, settles', [
+    ('turn_stability_map.yaml', 35 * 20 * 3, None),
+    ('iso_settle_point_monte_carlo.yaml', 200, True),
+    ('damping_settling.yaml', 21 * 5, False),
+])
+def test_the_shipped_sweeps_load_and_their_first_point_runs(name, points, settles):
+    from gyrocompass_sim.sweep.evaluate import evaluate_chunk
+    from gyrocompass_sim.sweep.points import distinct, sweep_points
+    from gyrocompass_sim.sweep.runner import make_chunks
+
+    sweep = load_sweep(SHIPPED / name)
+    all_points = sweep_points(sweep)
+    assert len(distinct(all_points)) == len(all_points) == points
+    assert sweep.compute.report is (settles is not None)
+    row, = evaluate_chunk(make_chunks(sweep, all_points[:1], 1)[0])
+    assert row['status'] == 'ok' and row['stability.verdict'] == 'stable'
+    if settles is not None:
+        assert (row['report.settling_time_s'] <= 6 * 3600) is settles
+        # Either way the run is long enough to settle and then take the ten settle point readings.
+        assert math.isfinite(row['report.settling_time_s'])
+        assert math.isfinite(row['report.settle_point_error_deg'])
