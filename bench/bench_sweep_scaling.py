@@ -22,7 +22,7 @@ import tempfile
 import time
 
 REPO = Path(__file__).resolve().parents[1]
-REPEATS = 2
+REPEATS = 3
 
 SWEEP = """\
 base: {base}

@@ -88,6 +88,44 @@ def _scaled(name, value):
     return None if value is None else float(value) * SCALE.get(name, 1.0)
 
 
+class _Labels:
+    """How an axis is labelled: its linked columns joined, and tick labels for a non-numeric axis."""
+
+    def __init__(self, names: dict, categories: dict):
+        self.names = names
+        self.categories = categories
+
+    def get(self, column) -> str:
+        return self.names.get(column, column)
+
+    def value(self, column, v) -> str:
+        labels = self.categories.get(column)
+        if labels is not None:
+            return labels[int(v)]
+        return f'{v:g}' if isinstance(v, (int, float)) else str(v)
+
+    def ticks(self, ax, column, which: str) -> None:
+        labels = self.categories.get(column)
+        if labels is not None:
+            getattr(ax, f'set_{which}ticks')(range(len(labels)), labels, fontsize=7)
+
+
+def _categorical(rows, column):
+    """Replace a non-numeric axis's values (strings, whole arrays) by their rank; the tick labels, or None."""
+    values = [r[column] for r in rows]
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return None
+
+    def text(v):
+        return json.dumps(v) if isinstance(v, list) else str(v)
+
+    labels = sorted({text(v) for v in values})
+    rank = {label: k for k, label in enumerate(labels)}
+    for r in rows:
+        r[column] = float(rank[text(r[column])])
+    return labels
+
+
 def _is_log_axis(values) -> bool:
     v = np.array(sorted(set(values)), dtype=float)
     if v.size < 3 or np.any(v <= 0.0):
@@ -111,8 +149,10 @@ def plot_sweep(sweep_dir, out_png) -> Path:
         raise SweepPlotError(f'{sweep_dir}: no point with status ok to draw ({len(rows)} rows)')
     failed = len(rows) - len(ok)
     axes = manifest.get('axes', [])
+    ticks = {a['columns'][0]: _categorical(ok, a['columns'][0]) for a in axes}
     grid = [a['columns'][0] for a in axes if not a['random'] and len({r[a['columns'][0]] for r in ok}) > 1]
-    labels = {a['columns'][0]: ' = '.join(a['columns']) for a in axes}
+    labels = _Labels({a['columns'][0]: ' = '.join(a['columns']) for a in axes},
+                     {name: t for name, t in ticks.items() if t is not None})
     randoms = [a['columns'][0] for a in axes if a['random']]
     title = f'{Path(manifest.get("sweep", sweep_dir)).name}: {len(ok)} points'
     if failed:
@@ -179,11 +219,13 @@ def _maps(plt, rows, columns, grid, labels):
                 else:
                     ax.text(0.02, 0.97, 'periodic (Floquet) verdict: stable everywhere', transform=ax.transAxes,
                             va='top', fontsize=7)
-            ax.set_xlabel(labels.get(x_name, x_name))
-            ax.set_ylabel(labels.get(y_name, y_name))
+            ax.set_xlabel(labels.get(x_name))
+            ax.set_ylabel(labels.get(y_name))
+            labels.ticks(ax, x_name, 'x')
+            labels.ticks(ax, y_name, 'y')
             if others:
-                ax.set_title(', '.join(f'{c} = {v:g}' if isinstance(v, (int, float)) else f'{c} = {v}'
-                                       for c, v in zip(others, key)), fontsize=9)
+                ax.set_title(', '.join(f'{labels.get(c)} = {labels.value(c, v)}' for c, v in zip(others, key)),
+                             fontsize=9)
             if j == len(keys) - 1:
                 fig.colorbar(mesh, ax=ax, label=LABELS.get(metric, metric))
     return fig
@@ -238,7 +280,8 @@ def _curves(plt, rows, columns, x_name, random, labels):
             ax.axhline(1.0, color='k', lw=0.8, ls='--', label='\u03a9 = \u03bd')
         if metric == 'report.settling_time_s':
             ax.axhline(6.0, color='r', lw=0.8, ls='--', label='IMO A.424 limit (6 h)')
-        ax.set_xlabel(labels.get(x_name, x_name))
+        ax.set_xlabel(labels.get(x_name))
+        labels.ticks(ax, x_name, 'x')
         ax.set_ylabel(LABELS.get(metric, metric))
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)

@@ -123,3 +123,12 @@ def test_no_table_or_no_good_point_is_refused(tmp_path, sweep_dir):
     with pytest.raises(SweepPlotError, match='no point with status ok'):
         plot_sweep(out, tmp_path / 'x.png')
     assert not np.any([p.suffix == '.png' for p in tmp_path.iterdir()])
+
+
+def test_a_whole_array_axis_is_drawn_with_its_values_as_ticks(tmp_path):
+    (tmp_path / 'base.yaml').write_text(BASE)
+    path = tmp_path / 'arrays.yaml'
+    path.write_text('base: base.yaml\naxes:\n  - parameter: start.latitude_deg\n    values: [10.0, 60.0]\n'
+                    '  - parameter: maneuvers.turn_rates_dps\n    values: [[0.0, 1.0], [0.0, 3.0], [0.0, -2.0]]\n')
+    run_sweep(load_sweep(path), tmp_path / 'out', Serial())
+    assert png_size(plot_sweep(tmp_path / 'out', tmp_path / 'arrays.png'))[0] > 0
