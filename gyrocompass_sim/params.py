@@ -134,7 +134,7 @@ PARAMETERS = (
     _p('epoch_s', DOUBLE, 0.0, 's', 'simulation time at the start, since the Unix epoch; -1 = the wall '
        'clock at start-up', min_value=-1.0, max_value=4e9),
     _p('qos', STRING, 'reliable', '', 'QoS of the published topics', choices=QOS_CHOICES),
-    _p('wait_for_subscribers', INTEGER, 0, '', 'subscribers of /gyrocompass/state to wait for (up to 30 s) '
+    _p('wait_for_subscribers', INTEGER, 0, '', 'subscribers to wait for on every published topic (up to 30 s) '
        'before the first sample', min_value=0, max_value=1000),
     _p('start.latitude_deg', DOUBLE, 45.0, 'deg', 'latitude at the start, north positive',
        min_value=-89.9, max_value=89.9, exclusive_min=True, exclusive_max=True),

@@ -232,13 +232,16 @@ def request_for_offers(offers: Sequence[QosProfile], *, prefer_reliable: bool = 
     As rosbag2 record (``Rosbag2QoS::adapt_request_to_offers``): reliable only if every publisher
     offers reliable (and ``prefer_reliable``), transient local only if every publisher offers
     it; otherwise best effort / volatile, which match any publisher. With no offer known yet,
-    reliable (or best effort without ``prefer_reliable``) and volatile.
+    reliable (or best effort without ``prefer_reliable``) and volatile. A reliable request keeps
+    all: such a reader acknowledges only what it has room for, so a publisher that waits for
+    acknowledgements (gyrocompass_node faster than real time) is held back instead of having
+    its messages overwritten in the recorder's queue; ``depth`` bounds a best-effort queue.
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     reliable = prefer_reliable and all(o.reliability == 'reliable' for o in offers)
     latched = bool(offers) and all(o.durability == 'transient_local' for o in offers)
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST, depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)

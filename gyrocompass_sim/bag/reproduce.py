@@ -1,7 +1,9 @@
 """Check (b) of ``gyrocompass check``: re-run the simulation from the configuration a bag holds.
 
 Every recorded message of the simulation's own topics (heading, imu, state, ship motion,
-NMEA) is compared with the one the simulator makes again for the same sample. The
+NMEA) is compared with the one the simulator makes again for the same sample, by stamp.
+NMEA sentences carry none: in a batch bag they are logged at their sample's stamp; in a
+live recording each must be one the re-run makes, and the shortfall counts as lost. The
 simulation stamps its messages itself (epoch + k / rate), so even a bag recorded from a
 live graph compares exactly: the tolerance is zero on these topics. Bytes are compared
 as they are, then, where they differ, in canonical form (alignment padding zeroed, which
@@ -12,7 +14,7 @@ timer and are checked separately (check (c)).
 
 from __future__ import annotations
 
-from collections import deque
+from collections import Counter, deque
 import math
 
 from rclpy.serialization import serialize_message
@@ -20,6 +22,7 @@ from rclpy.serialization import serialize_message
 from gyrocompass_sim import topics
 from gyrocompass_sim.bag.check import EmbeddedDecoder
 from gyrocompass_sim.bag.reader import BagReader
+from gyrocompass_sim.batch import RUN_RECORD_NAME
 from gyrocompass_sim.messages import MessageFactory
 from gyrocompass_sim.params import ConfigError
 from gyrocompass_sim.scenario import scenario_from_parameters
@@ -28,17 +31,17 @@ from gyrocompass_sim.simulator import SimulationDiverged, Simulator
 MAX_LISTED = 10
 
 
-def _stamp_ns(recorded, decoder: EmbeddedDecoder) -> int:
-    """The header stamp; for a message without a header (NMEA), the time it was logged.
-
-    The node publishes /clock before a sample's messages, so a recorder on simulation time
-    logs them at their sample's stamp, as the batch mode does.
-    """
+def _stamp_ns(recorded, decoder: EmbeddedDecoder) -> int | None:
+    """The header stamp, or None for a message without a header (NMEA)."""
     message, _ = decoder.decode(recorded.data)
     header = getattr(message, 'header', None)
     if header is None:
-        return recorded.log_time_ns
+        return None
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def _same(data: bytes, expected: bytes, decoder: EmbeddedDecoder) -> bool:
+    return data == expected or decoder.canonical(data) == decoder.canonical(expected)
 
 
 def _decoders(bag: BagReader, names) -> dict:
@@ -56,6 +59,21 @@ def _first_state(bag: BagReader, decoder: EmbeddedDecoder):
         state, _ = decoder.decode(m.data)
         return state
     return None
+
+
+def _has_no_header(decoder: EmbeddedDecoder) -> bool:
+    return all(field.name != 'header' for field in decoder._root.fields)
+
+
+def _unstamped_differences(bag: BagReader, topic: str, decoder: EmbeddedDecoder, made: Counter) -> list[str]:
+    """A live recording of a topic without stamps: every recorded message must be one the re-run makes."""
+    got = Counter(decoder.canonical(m.data) for m in bag.messages([topic]))
+    foreign = sum((got - made).values())
+    out = [f'{topic}: {foreign} recorded messages are none the re-run makes'] if foreign else []
+    missing = sum(made.values()) - sum(got.values()) + foreign
+    if missing > 0:
+        out.append(f'{topic}: {missing} messages of the run are missing from the bag (lost)')
+    return out
 
 
 class _Recorded:
@@ -93,17 +111,23 @@ def reproduction_differences(bag: BagReader) -> list[str]:
     first_ns = first.header.stamp.sec * 1_000_000_000 + first.header.stamp.nanosec
     # The stamps are epoch + round(k / rate): the first state fixes the epoch.
     epoch_ns = first_ns - round(first.sequence * 1e9 / rate)
-    recorded = _Recorded(bag, names)
+    # A batch bag logs at the stamps; a live recording at receive times, which say little.
+    batch = RUN_RECORD_NAME in bag.records
+    unstamped = {t: Counter() for t in names if not batch and _has_no_header(decoders[t])}
+    recorded = _Recorded(bag, [t for t in names if t not in unstamped])
     differences, lost, compared = [], {t: 0 for t in names}, {t: 0 for t in names}
     started = {t: False for t in names}
     factory = MessageFactory(scenario, epoch_ns)
     simulator = Simulator(scenario)
     try:
         for block in simulator:
-            if all(recorded.head(t) is None for t in names):
+            if all(recorded.head(t) is None for t in recorded.queues) and not unstamped:
                 break
             for topic, msg, ns in factory.messages(block):
                 if topic not in decoders:
+                    continue
+                if topic in unstamped:
+                    unstamped[topic][decoders[topic].canonical(serialize_message(msg))] += 1
                     continue
                 head = recorded.head(topic)
                 if head is None:
@@ -111,6 +135,13 @@ def reproduction_differences(bag: BagReader) -> list[str]:
                 decoder = decoders[topic]
                 head_ns = _stamp_ns(head, decoder)
                 data = head.data
+                expected = serialize_message(msg)
+                if head_ns is None:
+                    if not batch:
+                        unstamped[topic][decoder.canonical(expected)] += 1
+                        continue
+                    # The batch mode logs every message at its sample's stamp.
+                    head_ns = head.log_time_ns
                 if head_ns > ns:  # the recorder did not get this one (or started later)
                     if started[topic]:
                         lost[topic] += 1
@@ -121,15 +152,16 @@ def reproduction_differences(bag: BagReader) -> list[str]:
                 if head_ns < ns:
                     differences.append(f'{topic}: a message stamped {head_ns} ns that the re-run does not make')
                     continue
-                expected = serialize_message(msg)
-                if data != expected and decoder.canonical(data) != decoder.canonical(expected):
+                if not _same(data, expected, decoder):
                     differences.append(f'{topic}: the message stamped {ns} ns differs from the re-run')
                 if len(differences) > MAX_LISTED:
                     differences.append('... (more differences not listed)')
                     return differences
     except SimulationDiverged as err:
         differences.append(f'the re-run stopped: {err}')
-    for topic in names:
+    for topic, made in unstamped.items():
+        differences += _unstamped_differences(bag, topic, decoders[topic], made)
+    for topic in recorded.queues:
         if recorded.head(topic) is not None:
             left = len(recorded.queues[topic])
             differences.append(f'{topic}: {left} or more recorded messages lie beyond the re-run')

@@ -7,6 +7,9 @@ Runs every check of :data:`CHECKS` on the bag and lists the differences they fin
   message counts and time ranges agree between the messages, the MCAP statistics,
   metadata.yaml and the rosbag2 records; the QoS and type hashes agree between metadata.yaml
   and the channels.
+* ``reproduction`` (:func:`gyrocompass_sim.bag.reproduce.reproduction_differences`): the
+  simulation re-run from the configuration in the bag makes every recorded message of the
+  simulation's topics again, exactly (up to CDR alignment padding), and none is missing.
 
 ``gyrocompass check --salvage BAG [--out DIR]`` rebuilds a bag whose writer was killed (no
 footer or summary, a partial last chunk, no metadata.yaml) into the new directory DIR (default
@@ -33,6 +36,7 @@ _PROG = 'gyrocompass check'
 # The reproduction (b) and stability (c) checks plug in here.
 CHECKS: tuple[tuple[str, str], ...] = (
     ('structure', 'gyrocompass_sim.bag.check:structure_differences'),
+    ('reproduction', 'gyrocompass_sim.bag.reproduce:reproduction_differences'),
 )
 
 

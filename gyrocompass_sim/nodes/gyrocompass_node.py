@@ -126,13 +126,14 @@ class GyrocompassNode(Node):
         self._wait_for_subscribers()
 
     def _wait_for_matching(self, executor) -> None:
-        """Hold the first sample until ``wait_for_subscribers`` subscribers have matched."""
+        """Hold the first sample until every topic has ``wait_for_subscribers`` subscribers."""
         wanted = self.scenario.wait_for_subscribers
         deadline = time.monotonic() + MATCH_TIMEOUT_S
-        while self.context.ok() and self.pubs[topics.STATE].get_subscription_count() < wanted:
+        while self.context.ok() and min(p.get_subscription_count() for p in self.pubs.values()) < wanted:
             if time.monotonic() > deadline:
-                self.get_logger().warning(f'only {self.pubs[topics.STATE].get_subscription_count()} of '
-                                          f'{wanted} subscribers after {MATCH_TIMEOUT_S:g} s; starting anyway')
+                counts = {name: p.get_subscription_count() for name, p in self.pubs.items()}
+                self.get_logger().warning(f'subscribers {counts} after {MATCH_TIMEOUT_S:g} s, '
+                                          f'not {wanted} each; starting anyway')
                 return
             executor.spin_once(timeout_sec=0.05)
 
