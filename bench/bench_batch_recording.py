@@ -192,7 +192,7 @@ def run() -> dict:
         batch = json.loads(out.read_text())
         bag_bytes = sum(p.stat().st_size for p in (tmp / 'bag').iterdir())
         floor = floor_and_breakdown(tmp)
-    memory = rss_growth(batch['rss'], warmup_fraction=0.1)
+    memory = rss_growth(batch['rss'], warmup_fraction=0.1, min_warmup_s=5.0)
     rate_wall = batch['messages'] / batch['wall_s']
     rate_cpu = batch['messages'] / batch['cpu_s']
     floor_cpu = floor['messages'] / floor['cpu_s']

@@ -3,8 +3,8 @@
 The run: ``gyrocompass_node`` with ``config/default.yaml`` at 10 Hz, ``real_time_factor: 0`` (as fast
 as the subscribers take it: the node waits for their acknowledgements every 100 samples),
 ``wait_for_subscribers: 1``, NMEA off, for ``SIMULATED_S`` simulated seconds; in another process
-the receiver of :mod:`bench.common` takes the four main topics (heading, imu, state, ship motion)
-raw, with reliable KEEP_ALL QoS, on rclpy's EventsExecutor, counting every message and checking
+the receiver of :mod:`bench.common` takes the four main topics (heading, imu, state, ship motion,
+and the silent NMEA topic, since the node waits for a subscriber on each) raw, with reliable KEEP_ALL QoS, on rclpy's EventsExecutor, counting every message and checking
 the ``sequence`` of every GyroState and ShipMotion (a gap = a lost message).
 
 ``value`` = simulated seconds / wall seconds between the first and the last /gyrocompass/state
@@ -116,11 +116,11 @@ def _measure(argv: list, tmp: Path, tag: str, simulated_s: float) -> dict:
     span_wall_s = (state['last_recv_ns'] - state['first_recv_ns']) * 1e-9
     span_sim_s = (state['last_stamp_ns'] - state['first_stamp_ns']) * 1e-9
     expected = int(round(simulated_s * RATE_HZ)) + 1
-    counts = {t: v['count'] for t, v in data.items()}
+    counts = {t: data[t]['count'] for t in common.NODE_TOPICS if t != common.NMEA}
     lost = sum(expected - c for c in counts.values()) + sum(data[t]['lost'] for t in (common.STATE, common.MOTION))
     return {'speed': span_sim_s / span_wall_s, 'expected_per_topic': expected, 'counts': counts,
             'messages_lost': lost, 'sequence_gaps': {t: data[t]['gaps'] for t in (common.STATE, common.MOTION)},
-            'duplicates': sum(v['duplicates'] for v in data.values()),
+            'duplicates': sum(data[t]['duplicates'] for t in counts),
             'receive_span_s': round(span_wall_s, 2), 'publisher_wall_s': round(publisher_wall_s, 2),
             'messages_per_s': round(sum(counts.values()) / span_wall_s)}
 

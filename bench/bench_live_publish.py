@@ -3,7 +3,7 @@
 The run: ``gyrocompass_node`` with ``config/default.yaml``, ``publish_rate_hz`` R, real_time_factor 1,
 ``epoch_s: -1`` (simulation time = the wall clock at start-up), NMEA off, ``DURATION_S`` seconds,
 and the receiver of :mod:`bench.common` in another process (raw, reliable KEEP_ALL, EventsExecutor)
-on the four main topics, noting the wall-clock receive time of every /gyrocompass/state.
+on every topic of the node, noting the wall-clock receive time of every /gyrocompass/state.
 
 The stamps are exact (epoch + k / R), so the receive time minus the stamp is the delay of sample k
 against its ideal schedule plus a constant (start-up offset, transport). Jitter = that delay
@@ -130,8 +130,7 @@ def run() -> dict:
                          *common.ros_args(common.CONFIG_DIR / 'default.yaml', publish_rate_hz=rate,
                                           real_time_factor=1.0, epoch_s=-1.0, duration_s=DURATION_S,
                                           wait_for_subscribers=1, nmea__rate_hz=0.0)]
-            node = _measure(node_argv, tmp, f'node_{rate:g}', rate,
-                            (common.HEADING, common.IMU, common.STATE, common.MOTION))
+            node = _measure(node_argv, tmp, f'node_{rate:g}', rate, common.NODE_TOPICS)
             base_argv = [sys.executable, '-m', 'bench.bench_live_publish', 'baseline', str(rate), str(DURATION_S)]
             base = _measure(base_argv, tmp, f'baseline_{rate:g}', rate, (common.STATE,))
             node['baseline'] = {k: base[k] for k in ('achieved_hz', 'jitter_p50_ms', 'jitter_p99_ms',

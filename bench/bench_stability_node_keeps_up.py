@@ -2,7 +2,7 @@
 
 The runs: ``gyrocompass_node`` (``config/default.yaml``, 1000 Hz, NMEA off) with ``stability_node``
 (its defaults: a report a second, best-effort inputs of depth 100) and the receiver of
-:mod:`bench.common` in other processes; the receiver takes /gyrocompass/state and
+:mod:`bench.common` in other processes; the receiver takes the node's topics and
 /gyrocompass/stability (raw, reliable KEEP_ALL) and notes when each message arrives.
 
 * real_time_factor 1 (``epoch_s: -1``, simulation time = the wall clock, no /clock; ``RTF1_S``
@@ -39,12 +39,16 @@ def _run(tmp: Path, tag: str, node_params: dict, stability_params: dict, timeout
     from bench import common
 
     out = tmp / f'{tag}.json'
-    receiver = common.start(common.receiver_argv(out, (common.STATE, common.STABILITY),
+    receiver = common.start(common.receiver_argv(out, (*common.NODE_TOPICS, common.STABILITY),
                                                  keep_times=(common.STATE, common.STABILITY), clock='wall',
                                                  idle_timeout_s=60.0), log=tmp / f'{tag}.receiver.log')
     stability = common.start([common.executable('stability_node'), *common.ros_args(**stability_params)],
                              log=tmp / f'{tag}.stability.log')
     try:
+        # The node waits for a subscriber on each of its topics (the receiver's); the stability
+        # node, on two of them, is waited for here.
+        if not common.wait_for_graph(common.STATE, 2, timeout_s=60.0):
+            raise RuntimeError(f'{tag}: the stability node and the receiver did not subscribe within 60 s')
         node = common.start([common.executable('gyrocompass_node'),
                              *common.ros_args(common.CONFIG_DIR / 'default.yaml', **node_params)],
                             log=tmp / f'{tag}.node.log')
@@ -106,11 +110,11 @@ def run() -> dict:
     with tempfile.TemporaryDirectory(prefix='bench_stability_') as tmp:
         tmp = Path(tmp)
         state, reports = _run(tmp, 'rtf1', dict(publish_rate_hz=RATE_HZ, real_time_factor=1.0, epoch_s=-1.0,
-                                                duration_s=RTF1_S, wait_for_subscribers=2, nmea__rate_hz=0.0),
+                                                duration_s=RTF1_S, wait_for_subscribers=1, nmea__rate_hz=0.0),
                               {}, RTF1_S + 90.0)
         rtf1 = _lags(state, reports)
         state0, reports0 = _run(tmp, 'rtf0', dict(publish_rate_hz=RATE_HZ, real_time_factor=0.0,
-                                                  duration_s=RTF0_SIMULATED_S, wait_for_subscribers=2,
+                                                  duration_s=RTF0_SIMULATED_S, wait_for_subscribers=1,
                                                   nmea__rate_hz=0.0),
                                 {'use_sim_time': True}, 300.0)
         rtf0 = _lags(state0, reports0)

@@ -149,21 +149,25 @@ class RssSampler:
         self._thread.join()
 
 
-def rss_growth(samples: list, warmup_fraction: float = 0.2) -> dict:
+def rss_growth(samples: list, warmup_fraction: float = 0.2, min_warmup_s: float = 0.0) -> dict:
     """RSS growth over a run after its warm-up: (peak after warm-up - RSS at the end of warm-up) / that.
 
     The warm-up (imports, DDS discovery, the first chunks and caches) is the first
-    ``warmup_fraction`` of the samples. Also reports the start and the peak.
+    ``warmup_fraction`` of the run's time, and at least ``min_warmup_s``. Also reports the
+    start, the peak and the end.
     """
     if len(samples) < 2:
         return {'rss_growth': None, 'samples': len(samples)}
+    t_first, t_last = samples[0][0], samples[-1][0]
+    t_warm = t_first + max((t_last - t_first) * warmup_fraction, min_warmup_s)
+    k = next((i for i, (t, _) in enumerate(samples) if t >= t_warm), len(samples) - 1)
+    k = min(max(k, 1), len(samples) - 1)
     values = [rss for _, rss in samples]
-    k = min(max(1, int(len(values) * warmup_fraction)), len(values) - 1)
     base = values[k - 1]
     peak = max(values[k:])
-    return {'rss_growth': (peak - base) / base, 'rss_after_warmup_mib': base / 2**20,
-            'rss_peak_mib': max(values) / 2**20, 'rss_end_mib': values[-1] / 2**20,
-            'rss_first_mib': values[0] / 2**20, 'samples': len(values)}
+    return {'rss_growth': (peak - base) / base, 'warmup_s': samples[k - 1][0] - t_first,
+            'rss_after_warmup_mib': base / 2**20, 'rss_peak_mib': max(values) / 2**20,
+            'rss_end_mib': values[-1] / 2**20, 'rss_first_mib': values[0] / 2**20, 'samples': len(values)}
 
 
 def percentile(values, q: float) -> float:
@@ -203,8 +207,12 @@ def scenario_values(config: str = 'default.yaml', **overrides) -> dict:
 
 # --- the receiver (runs in its own process) -----------------------------------------------------
 
-STATE, MOTION, HEADING, IMU, STABILITY = ('/gyrocompass/state', '/ship/motion', '/gyrocompass/heading',
-                                          '/gyrocompass/imu', '/gyrocompass/stability')
+STATE, MOTION, HEADING, IMU, NMEA, STABILITY = ('/gyrocompass/state', '/ship/motion', '/gyrocompass/heading',
+                                                '/gyrocompass/imu', '/gyrocompass/nmea', '/gyrocompass/stability')
+# Every topic gyrocompass_node publishes (NMEA even when nmea.rate_hz is 0): its
+# wait_for_subscribers counts the subscribers of each, so a receiver that lets the node
+# start takes them all.
+NODE_TOPICS = (HEADING, IMU, STATE, MOTION, NMEA)
 _SEQUENCED = (STATE, MOTION)
 
 
@@ -246,7 +254,7 @@ def _receive(args) -> int:
 
     types = {HEADING: 'gyrocompass_msgs/msg/Heading', IMU: 'sensor_msgs/msg/Imu',
              STATE: 'gyrocompass_msgs/msg/GyroState', MOTION: 'gyrocompass_msgs/msg/ShipMotion',
-             STABILITY: 'gyrocompass_msgs/msg/StabilityReport'}
+             NMEA: 'std_msgs/msg/String', STABILITY: 'gyrocompass_msgs/msg/StabilityReport'}
     from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -267,6 +275,7 @@ def _receive(args) -> int:
         track = tracks[topic]
         sequenced = topic in _SEQUENCED
         keeping = topic in keep
+        stamped = topic != NMEA  # a std_msgs/String has no header
 
         def callback(raw):
             now = clock()
@@ -274,13 +283,14 @@ def _receive(args) -> int:
             if track.first_recv_ns is None:
                 track.first_recv_ns = now
             track.last_recv_ns = now
-            st = stamp_ns_of(raw)
-            if track.first_stamp_ns is None:
-                track.first_stamp_ns = st
-            track.last_stamp_ns = st
-            if keeping:
-                track.recv.append(now)
-                track.stamps.append(st)
+            if stamped:
+                st = stamp_ns_of(raw)
+                if track.first_stamp_ns is None:
+                    track.first_stamp_ns = st
+                track.last_stamp_ns = st
+                if keeping:
+                    track.recv.append(now)
+                    track.stamps.append(st)
             if sequenced:
                 seq = sequence_of(raw)
                 last = track.last_seq
@@ -341,7 +351,7 @@ def _receive(args) -> int:
     return 0
 
 
-def receiver_argv(out: Path, topics=(HEADING, IMU, STATE, MOTION), *, keep_times=(), expect: int = 0,
+def receiver_argv(out: Path, topics=NODE_TOPICS, *, keep_times=(), expect: int = 0,
                   expect_topic: str = STATE, idle_timeout_s: float = 30.0, clock: str = 'monotonic',
                   qos: str = 'reliable', ready: Path | None = None, max_s: float = 0.0) -> list:
     argv = [sys.executable, '-m', 'bench.common', 'receive', '--out', str(out), '--topics', *topics,
@@ -352,6 +362,27 @@ def receiver_argv(out: Path, topics=(HEADING, IMU, STATE, MOTION), *, keep_times
     if ready is not None:
         argv += ['--ready', str(ready)]
     return argv
+
+
+def wait_for_graph(topic: str, subscribers: int, timeout_s: float = 60.0) -> bool:
+    """Wait until ``topic`` has ``subscribers`` subscribers on the graph (e.g. a node has started)."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    use_private_domain()
+    context = rclpy.context.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = Node('bench_graph_probe', context=context)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if node.count_subscribers(topic) >= subscribers:
+                return True
+            time.sleep(0.05)
+        return False
+    finally:
+        context.try_shutdown()
 
 
 def wait_for_file(path: Path, timeout_s: float, proc: subprocess.Popen | None = None) -> bool:
