@@ -2,30 +2,57 @@
 
 The messages come from the same Simulator and MessageFactory as the live node's, and
 are serialised with rclpy's CDR encoder, so a bag from here holds the same bytes as a
-recording of the node. Log and publish times are the simulation stamps.
+recording of the node (the stability messages by messages.py's CDR encoders: the same
+bytes, with the padding zeroed). Log and publish times are the simulation stamps.
+
+The stability diagnostics come from the same :class:`StabilityMonitor` as
+``stability_node``'s, fed with the same GyroState and ShipMotion objects that go
+into the bag. Report schedule: at simulation times t_k = k / report_rate_hz
+(k = 0, 1, ...; t = 0 is the epoch, so the stamps are epoch_ns + round(k 1e9 /
+report_rate_hz)), once every sample stamped <= t_k is filed and before any later one,
+up to the last sample's stamp; each gives a ``/diagnostics`` message and, unless
+STALE, a ``/gyrocompass/stability`` report, both logged (and their diagnostics
+stamped) at t_k. This is the node's timer with ``use_sim_time`` on a graph that
+delivers every message before the clock moves on. The monitor's parameters go into
+the bag as the ``gyrocompass_sim.stability`` metadata record (JSON values), so that
+``gyrocompass check`` re-makes the reports with the same ones.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-import math
-from pathlib import Path
-import time
+import os
 
-from rclpy.serialization import serialize_message
+# As in stability_node: the monitor's small LAPACK calls (a 4x4 eigenproblem every report)
+# take several times longer when OpenBLAS threads contend for the two cores with the
+# simulation (effective only before numpy is first imported, as by ``gyrocompass run``).
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from gyrocompass_sim import topics
-from gyrocompass_sim.bag import qos as bag_qos
-from gyrocompass_sim.bag.writer import BagWriter
-from gyrocompass_sim.messages import MessageFactory
-from gyrocompass_sim.scenario import Scenario
-from gyrocompass_sim.simulator import Simulator
+from dataclasses import dataclass  # noqa: E402
+import itertools  # noqa: E402
+import math  # noqa: E402
+from pathlib import Path  # noqa: E402
+import time  # noqa: E402
+
+from rclpy.serialization import serialize_message  # noqa: E402
+
+from gyrocompass_sim import stability_monitor, topics  # noqa: E402
+from gyrocompass_sim.bag import qos as bag_qos  # noqa: E402
+from gyrocompass_sim.bag.writer import BagWriter, encode_config  # noqa: E402
+from gyrocompass_sim.messages import MessageFactory, diagnostic_array_cdr, stability_report_cdr  # noqa: E402
+from gyrocompass_sim.scenario import Scenario  # noqa: E402
+from gyrocompass_sim.simulator import SimulationDiverged, Simulator  # noqa: E402
+from gyrocompass_sim.stability_monitor import MonitorConfig, StabilityMonitor  # noqa: E402
 
 RUN_RECORD_NAME = 'gyrocompass_sim.run'
+STABILITY_RECORD_NAME = 'gyrocompass_sim.stability'
 
 # What the live node offers, as rosbag2 would record it (keep_last 1000, reliable, volatile).
 NODE_QOS = {'reliable': bag_qos.QosProfile(history='keep_last', depth=1000),
             'sensor_data': bag_qos.QosProfile(history='keep_last', depth=5, reliability='best_effort')}
+# What stability_node offers on /gyrocompass/stability and /diagnostics: keep last 10, reliable, volatile.
+STABILITY_NODE_QOS = bag_qos.QosProfile(history='keep_last', depth=stability_monitor.OUTPUT_DEPTH)
+STABILITY_TOPICS = {topics.STABILITY: 'gyrocompass_msgs/msg/StabilityReport',
+                    topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray'}
 
 
 @dataclass(frozen=True)
@@ -49,7 +76,87 @@ def resolve_epoch_ns(scenario: Scenario) -> int:
     return time.time_ns() if scenario.epoch_s < 0.0 else round(scenario.epoch_s * 1e9)
 
 
-def run_to_bag(scenario: Scenario, bag_dir: Path, epoch_ns: int, progress=None) -> BatchResult:
+def stability_record(config: MonitorConfig) -> dict:
+    """The metadata record of the monitor's parameters: name -> JSON text of the value."""
+    return encode_config(config.parameter_dict())
+
+
+# Messages built, then filed into the monitor, then serialised and written, a chunk at a
+# time: run in three tight loops rather than interleaved message by message, the
+# monitor's share of the run falls from ~40 to ~5 us a sample (10 Hz, one report a
+# second; the interleaved loop keeps evicting each other's code and data from the
+# caches). A chunk of 60 s at 10 Hz is 2400 messages; the bound keeps memory flat at
+# high publishing rates.
+CHUNK_MESSAGES = 4096
+
+
+class _Reporter:
+    """The batch mode's stability_node: files the state and motion, reports at t_k = k / rate."""
+
+    def __init__(self, config: MonitorConfig, epoch_ns: int):
+        self.monitor = StabilityMonitor(config)
+        self.on_sample = {topics.STATE: self.monitor.on_state, topics.MOTION: self.monitor.on_motion}.get
+        self.epoch_ns = epoch_ns
+        self.period_ns = config.report_period_ns
+        self.hardware_id = config.hardware_id
+        self.k = 0
+        self.next_ns = epoch_ns  # t_k of the next report
+
+    def file(self, chunk: list) -> list:
+        """File the state and motion of ``chunk`` ((topic, message, stamp_ns) in order).
+
+        Returns the reports due on the way, as (position in the chunk to write them
+        before, [(topic, CDR bytes, stamp_ns)]).
+        """
+        due = []
+        on_sample = self.on_sample
+        for i, (topic, msg, ns) in enumerate(chunk):
+            if ns > self.next_ns:
+                due.append((i, self.until(ns)))
+            feed = on_sample(topic)
+            if feed is not None:
+                feed(msg)
+        return due
+
+    def until(self, stamp_ns: int) -> list:
+        """Every report due before ``stamp_ns`` (strictly: samples stamped t_k are in)."""
+        out = []
+        while self.next_ns < stamp_ns:
+            self._report(self.next_ns, out)
+        return out
+
+    def through(self, stamp_ns: int) -> list:
+        """Every report due up to ``stamp_ns`` included (the end of the run)."""
+        out = []
+        while self.next_ns <= stamp_ns:
+            self._report(self.next_ns, out)
+        return out
+
+    def _report(self, now_ns: int, out: list) -> None:
+        output = self.monitor.report(now_ns)
+        # The CDR encoders of messages.py: the bytes of serialize_message (padding zeroed).
+        if output.report is not None:
+            out.append((topics.STABILITY, stability_report_cdr(output.report), now_ns))
+        out.append((topics.DIAGNOSTICS, diagnostic_array_cdr(output, stability_monitor.NODE_NAME, self.hardware_id),
+                    now_ns))
+        self.k += 1
+        self.next_ns = self.epoch_ns + round(self.k * self.period_ns)
+
+
+def _write_chunk(write, chunk: list, due: list) -> None:
+    start = 0
+    for position, records in due:
+        for topic, msg, ns in chunk[start:position]:
+            write(topic, serialize_message(msg), ns, ns)
+        for topic, data, ns in records:
+            write(topic, data, ns, ns)
+        start = position
+    for topic, msg, ns in chunk[start:]:
+        write(topic, serialize_message(msg), ns, ns)
+
+
+def run_to_bag(scenario: Scenario, bag_dir: Path, epoch_ns: int, progress=None,
+               monitor_config: MonitorConfig | None = None) -> BatchResult:
     """Simulate ``scenario`` to its end into a new bag at ``bag_dir``.
 
     Args:
@@ -57,26 +164,43 @@ def run_to_bag(scenario: Scenario, bag_dir: Path, epoch_ns: int, progress=None) 
         bag_dir: the bag directory to create (must not exist or be empty).
         epoch_ns: simulation time at t = 0.
         progress: called with the number of new samples after each block, or None.
+        monitor_config: the stability monitor's parameters (default: stability_node's
+            defaults, with ``scenario`` for the nonlinear model's fields).
     """
     if not math.isfinite(scenario.end_time_s):
         raise ValueError('the scenario has no end: set duration_s or give --duration')
+    if monitor_config is None:
+        monitor_config = MonitorConfig(scenario=scenario)
     wall0 = time.perf_counter()
     simulator = Simulator(scenario)
     factory = MessageFactory(scenario, epoch_ns)
     qos = NODE_QOS[scenario.qos]
     samples = 0
     with BagWriter(bag_dir, config=scenario.parameter_dict,
-                   metadata_records={RUN_RECORD_NAME: run_record(scenario, epoch_ns)}) as writer:
+                   metadata_records={RUN_RECORD_NAME: run_record(scenario, epoch_ns),
+                                     STABILITY_RECORD_NAME: stability_record(monitor_config)}) as writer:
         for name, type_name in topics.SIMULATION_TOPICS.items():
             if name != topics.NMEA or scenario.nmea.rate_hz > 0.0:
                 writer.add_topic(name, type_name, qos)
+        for name, type_name in STABILITY_TOPICS.items():
+            writer.add_topic(name, type_name, STABILITY_NODE_QOS)
         write = writer.write
-        for block in simulator:
-            for topic, msg, ns in factory.messages(block):
-                write(topic, serialize_message(msg), ns, ns)
-            samples += len(block)
-            if progress is not None:
-                progress(len(block))
+        reporter = _Reporter(monitor_config, epoch_ns)
+        last_ns = None
+        try:
+            for block in simulator:
+                messages = factory.messages(block)
+                while chunk := list(itertools.islice(messages, CHUNK_MESSAGES)):
+                    _write_chunk(write, chunk, reporter.file(chunk))
+                    last_ns = chunk[-1][2]
+                samples += len(block)
+                if progress is not None:
+                    progress(len(block))
+        except SimulationDiverged:
+            _write_chunk(write, [], [(0, reporter.through(last_ns))] if last_ns is not None else [])
+            raise  # the bag holds the run, and its reports, up to there
+        if last_ns is not None:
+            _write_chunk(write, [], [(0, reporter.through(last_ns))])
         count = writer.message_count
     return BatchResult(Path(bag_dir), count, samples, samples / scenario.publish_rate_hz,
                        time.perf_counter() - wall0)

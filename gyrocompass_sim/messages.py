@@ -7,13 +7,14 @@ objects, so both emit the same bytes for the same scenario and seed.
 from __future__ import annotations
 
 import math
+import struct
 from typing import TYPE_CHECKING
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from gyrocompass_msgs.msg import GyroState, Heading, ShipMotion, StabilityReport
 from sensor_msgs.msg import Imu
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 
 from gyrocompass_sim import topics
 from gyrocompass_sim.nmea import NmeaScheduler, heading_sentences
@@ -21,6 +22,7 @@ from gyrocompass_sim.noise import VARIANCE_FLOOR_RAD2
 from gyrocompass_sim.scenario import Scenario
 from gyrocompass_sim.simulator import UNSTABLE, SampleBlock
 from gyrocompass_sim.stability_monitor import STATUS_NAME
+from gyrocompass_sim.stability_report import MESSAGE_FIELDS
 
 if TYPE_CHECKING:
     from gyrocompass_sim import stability_report
@@ -168,12 +170,10 @@ class MessageFactory:
 
 def stability_report_message(report: stability_report.StabilityReport) -> StabilityReport:
     """StabilityReport.msg of a report (header: the report's stamp and frame_id)."""
-    msg = StabilityReport()
-    msg.header.stamp = to_time(report.stamp_ns)
-    msg.header.frame_id = report.frame_id
-    for name, value in report.message_fields().items():
-        setattr(msg, name, list(value) if isinstance(value, tuple) else value)
-    return msg
+    # Fields through the constructor (the default one builds every array only to replace
+    # it), read with getattr: message_fields()'s dataclasses.asdict deep-copies, 10x the cost.
+    fields = {name: getattr(report, name) for name in MESSAGE_FIELDS}
+    return StabilityReport(header=Header(stamp=to_time(report.stamp_ns), frame_id=report.frame_id), **fields)
 
 
 def diagnostic_array(output: MonitorOutput, node_name: str, hardware_id: str) -> DiagnosticArray:
@@ -188,3 +188,118 @@ def diagnostic_array(output: MonitorOutput, node_name: str, hardware_id: str) ->
     array = DiagnosticArray(status=[status])
     array.header.stamp = to_time(output.stamp_ns)
     return array
+
+
+# ---- CDR of the stability messages, straight from the report ---------------------------
+#
+# The batch mode writes a report and a diagnostic array every simulated second; through
+# rclpy objects and serialize_message they would cost it more than all four sample
+# messages of that second together. These encoders write the same CDR (XCDR1, little
+# endian, the layout of the message definitions, read from the generated classes) with
+# the alignment padding zeroed, which is the canonical form the bag checks compare
+# (rclpy leaves padding bytes uninitialised). tests/test_batch.py holds them to
+# deserialize_message and to serialize_message's canonical bytes.
+
+_ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR, little endian
+_PRIMITIVES = {'double': ('d', 8), 'float': ('f', 4), 'boolean': ('?', 1), 'octet': ('B', 1),
+               'uint8': ('B', 1), 'int8': ('b', 1), 'uint16': ('H', 2), 'int16': ('h', 2),
+               'uint32': ('I', 4), 'int32': ('i', 4), 'uint64': ('Q', 8), 'int64': ('q', 8)}
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+
+
+def _put_string(buf: bytearray, text: str) -> None:
+    data = text.encode()
+    buf += bytes(-(len(buf) - 4) % 4)
+    buf += _U32.pack(len(data) + 1)
+    buf += data
+    buf += b'\x00'
+
+
+def _put_header(buf: bytearray, ns: int, frame_id: str) -> None:
+    buf += _STAMP.pack(*divmod(ns, 1_000_000_000))  # offset 0: aligned
+    _put_string(buf, frame_id)
+
+
+class _FlatLayout:
+    """The CDR writer of a message type whose fields (after ``header``) are strings,
+    primitives and fixed arrays of primitives: runs of fixed-size fields are packed by
+    one struct each, compiled per start offset modulo 8 (their padding depends on it)."""
+
+    def __init__(self, message_class: type):
+        self.parts = []  # ('string', name) or ('run', names, [(code, size, count)])
+        for name, kind in message_class.get_fields_and_field_types().items():
+            if name == 'header':
+                if self.parts:
+                    raise ValueError('header must come first')
+                continue
+            base, _, count = kind.partition('[')
+            if kind == 'string':
+                self.parts.append(('string', name))
+            elif base in _PRIMITIVES and (not count or count[:-1].isdigit()):
+                code, size = _PRIMITIVES[base]
+                n = int(count[:-1]) if count else 0
+                if not self.parts or self.parts[-1][0] != 'run':
+                    self.parts.append(('run', [], []))
+                self.parts[-1][1].append(name)
+                self.parts[-1][2].append((code, size, n))
+            else:
+                raise ValueError(f'{message_class.__name__}.{name}: {kind} is not a flat field')
+        self._structs = {}
+
+    def _struct(self, i: int, offset: int) -> struct.Struct:
+        key = (i, offset % 8)
+        st = self._structs.get(key)
+        if st is None:
+            fmt, off = '<', offset
+            for code, size, n in self.parts[i][2]:
+                pad = -off % size
+                fmt += 'x' * pad + code * max(n, 1)
+                off += pad + size * max(n, 1)
+            st = self._structs[key] = struct.Struct(fmt)
+        return st
+
+    def encode(self, stamp_ns: int, frame_id: str, obj) -> bytes:
+        buf = bytearray(_ENCAPSULATION)
+        _put_header(buf, stamp_ns, frame_id)
+        for i, part in enumerate(self.parts):
+            if part[0] == 'string':
+                _put_string(buf, getattr(obj, part[1]))
+                continue
+            values = []
+            for name, (_, _, n) in zip(part[1], part[2]):
+                value = getattr(obj, name)
+                if n:
+                    if len(value) != n:
+                        raise ValueError(f'{name} has {len(value)} values, not {n}')
+                    values.extend(value)
+                else:
+                    values.append(value)
+            buf += self._struct(i, len(buf) - 4).pack(*values)
+        return bytes(buf)
+
+
+_STABILITY_REPORT_LAYOUT = _FlatLayout(StabilityReport)
+
+
+def stability_report_cdr(report: stability_report.StabilityReport) -> bytes:
+    """``serialize_message(stability_report_message(report))``, padding zeroed, at a fraction of the cost."""
+    return _STABILITY_REPORT_LAYOUT.encode(report.stamp_ns, report.frame_id, report)
+
+
+def diagnostic_array_cdr(output: MonitorOutput, node_name: str, hardware_id: str) -> bytes:
+    """``serialize_message(diagnostic_array(output, node_name, hardware_id))``, padding zeroed."""
+    buf = bytearray(_ENCAPSULATION)
+    _put_header(buf, output.stamp_ns, '')
+    buf += bytes(-(len(buf) - 4) % 4)
+    buf += _U32.pack(1)                  # one DiagnosticStatus
+    buf.append(output.level)             # byte level: no alignment
+    _put_string(buf, f'{node_name}: {STATUS_NAME}')
+    _put_string(buf, output.text)
+    _put_string(buf, hardware_id)
+    buf += bytes(-(len(buf) - 4) % 4)
+    buf += _U32.pack(len(output.values))
+    for key, value in output.values:
+        _put_string(buf, key)
+        _put_string(buf, value)
+    return bytes(buf)

@@ -33,6 +33,7 @@ neutrally stable (no dissipation); ERROR unstable; STALE no input for ``stale_ti
 from __future__ import annotations
 
 from collections import deque
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -46,6 +47,8 @@ from gyrocompass_sim.physics.signal_estimates import estimate_oscillation
 NODE_NAME = 'stability_node'
 STATUS_NAME = 'gyrocompass stability'
 MIN_PERIODS = 1.5
+# Queue depth of the node's publishers (keep last, reliable, volatile): create_publisher(..., 10).
+OUTPUT_DEPTH = 10
 
 _P = params.ParamSpec
 # The monitor's parameters, as stability_node declares them (it adds its own input ones).
@@ -212,15 +215,20 @@ class StabilityMonitor:
         self.pending = None          # a GyroState waiting for the ShipMotion of its sample
         self.motion_sequence = -1
         self.segment = None
-        self.last_input_ns = None
+        self._last_input = None      # the latest input message, or the time it came (int, ns)
         self.last_report = None
+        self._report_key = None      # the inputs of last_report (see _report)
         self.received = 0
 
     # ---- input -------------------------------------------------------------------------
 
+    # Filing runs for every message (20 a second per 10 Hz of the simulation, in the batch
+    # mode between its own writes): each rclpy field read is a Python property, so the
+    # stamps are read only when a report needs them.
+
     def on_state(self, msg, received_ns: int | None = None) -> None:
         """File a GyroState; ``received_ns``: when it came on the caller's clock (default its stamp)."""
-        self.last_input_ns = stamp_ns(msg.header.stamp) if received_ns is None else received_ns
+        self._last_input = msg if received_ns is None else received_ns
         self.received += 1
         if self.pending is not None:
             self._file_state(self.pending)
@@ -232,17 +240,25 @@ class StabilityMonitor:
 
     def on_motion(self, msg, received_ns: int | None = None) -> None:
         """File a ShipMotion; ``received_ns`` as for :meth:`on_state`."""
-        self.last_input_ns = stamp_ns(msg.header.stamp) if received_ns is None else received_ns
+        self._last_input = msg if received_ns is None else received_ns
         self.received += 1
-        if msg.sequence < self.motion_sequence:  # a new run
+        sequence = msg.sequence
+        if sequence < self.motion_sequence:  # a new run
             self.segment = None
-        self.motion_sequence = msg.sequence
+        self.motion_sequence = sequence
         seg = self.segment
         if seg is None or msg.segment_index != seg.index or msg.segment_kind != seg.kind:
             self._new_segment(msg)
-        if self.pending is not None and self.pending.sequence == msg.sequence:
-            self._file_state(self.pending)
+        pending = self.pending
+        if pending is not None and pending.sequence == sequence:
+            self._file_state(pending)
             self.pending = None
+
+    @property
+    def last_input_ns(self) -> int | None:
+        """When the latest input came (on the caller's clock, or its stamp), ns; None before any."""
+        last = self._last_input
+        return last if last is None or isinstance(last, int) else stamp_ns(last.header.stamp)
 
     def _new_segment(self, msg) -> None:
         planned = None
@@ -258,9 +274,11 @@ class StabilityMonitor:
         self.state = msg
         if self.segment is not None:
             self.segment.include(msg.omega)
-        t_s = stamp_ns(msg.header.stamp) * 1e-9
-        if math.isfinite(msg.alpha1) and math.isfinite(msg.delta1):
-            self.window.add(t_s, complex(msg.alpha1, msg.delta1))
+        stamp = msg.header.stamp
+        t_s = (stamp.sec * 1_000_000_000 + stamp.nanosec) * 1e-9
+        alpha1, delta1 = msg.alpha1, msg.delta1
+        if math.isfinite(alpha1) and math.isfinite(delta1):
+            self.window.add(t_s, complex(alpha1, delta1))
         else:
             value = msg.heading_error - msg.speed_deviation
             if math.isfinite(value):
@@ -273,10 +291,11 @@ class StabilityMonitor:
         if self.pending is not None:
             self._file_state(self.pending)
             self.pending = None
-        if self.last_input_ns is None:
+        last_input_ns = self.last_input_ns
+        if last_input_ns is None:
             return MonitorOutput(now_ns, sr.STALE, f'no input on {topics.STATE} and {topics.MOTION} yet', None, ())
-        age_s = (now_ns - self.last_input_ns) * 1e-9
-        if now_ns - self.last_input_ns > self.stale_timeout_ns:
+        age_s = (now_ns - last_input_ns) * 1e-9
+        if now_ns - last_input_ns > self.stale_timeout_ns:
             return MonitorOutput(now_ns, sr.STALE, f'no input for {age_s:.3g} s', None,
                                  self._values(self.last_report, age_s))
         if self.state is None or self.segment is None:
@@ -301,24 +320,39 @@ class StabilityMonitor:
         turn = sr.turn_analysis(seg.planned, nu, damping, EARTH) if seg.planned is not None else None
         rng = seg.omega_range or sr.OmegaRange(abs(s.omega), abs(s.omega))
         self._update_estimate(seg, turn, nu, damping)
-        return sr.build_report(model=s.model, segment_index=seg.index, segment_kind=seg.kind,
-                               omega_rad_s=float(s.omega), nu_rad_s=nu, damping=damping, omega_range=rng,
-                               turn=turn, measured=seg.estimate,
-                               nonlinear=self.nonlinear if s.model != 'koshlyakov' else None,
-                               stamp_ns=stamp_ns(s.header.stamp),
-                               frame_id=s.header.frame_id)
+        nonlinear = self.nonlinear if s.model != 'koshlyakov' else None
+        # build_report is a pure function of these (the analyses are cached objects): a
+        # moored ship's Omega does not change, and its reports differ only in the stamp.
+        # The analyses are compared by identity (and held, so that no other object takes their id).
+        key = (s.model, seg.index, seg.kind, float(s.omega), nu, damping, rng, s.header.frame_id)
+        analyses = (turn, seg.estimate, nonlinear)
+        stamp = stamp_ns(s.header.stamp)
+        if self._report_key is not None and key == self._report_key[0] and all(
+                a is b for a, b in zip(analyses, self._report_key[1])):
+            return dataclasses.replace(self.last_report, stamp_ns=stamp)
+        report = sr.build_report(model=s.model, segment_index=seg.index, segment_kind=seg.kind,
+                                 omega_rad_s=float(s.omega), nu_rad_s=nu, damping=damping, omega_range=rng,
+                                 turn=turn, measured=seg.estimate, nonlinear=nonlinear, stamp_ns=stamp,
+                                 frame_id=s.header.frame_id)
+        self._report_key = (key, analyses)
+        return report
 
     def _update_estimate(self, seg: SegmentTracker, turn, nu: float, damping: Damping) -> None:
         t_s = stamp_ns(self.state.header.stamp) * 1e-9
         if seg.estimate_version == self.window.version or t_s - seg.estimate_t_s < self.estimate_every_s:
             return
         t, y = self.window.arrays()
+        seg.estimate_version, seg.estimate_t_s = self.window.version, t_s
+        if not any(y):
+            # A settled noise-free compass sends exact zeros: no oscillation to measure (the
+            # measured fields stay NaN), and LAPACK would complain on stderr of the zero SVD.
+            seg.estimate = None
+            return
         expected_period = 2.0 * math.pi / nu
         is_complex = bool(y) and isinstance(y[0], complex)
         n_modes = (2 if damping.b1_per_s == damping.b2_per_s else 4) if is_complex else 1
         seg.estimate = estimate_oscillation(t, y, n_modes=n_modes, offset=not is_complex, min_periods=MIN_PERIODS,
                                             min_duration_s=MIN_PERIODS * expected_period)
-        seg.estimate_version, seg.estimate_t_s = self.window.version, t_s
 
     def _values(self, report: sr.StabilityReport | None, age_s: float) -> tuple:
         values = [_kv('input age [s]', age_s), _kv('messages received', self.received)]

@@ -67,8 +67,9 @@ class StabilityNode(Node):
                          reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(GyroState, topics.STATE, self._on_state, qos)
         self.create_subscription(ShipMotion, topics.MOTION, self._on_motion, qos)
-        self.report_pub = self.create_publisher(StabilityReport, topics.STABILITY, 10)
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.report_pub = self.create_publisher(StabilityReport, topics.STABILITY,
+                                                 stability_monitor.OUTPUT_DEPTH)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, stability_monitor.OUTPUT_DEPTH)
         self.timer = self.create_timer(1.0 / self.config.report_rate_hz, self._on_timer)
 
     def _on_state(self, msg: GyroState) -> None:
