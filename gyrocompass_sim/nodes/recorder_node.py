@@ -102,7 +102,7 @@ class RecorderNode(Node):
             description='End the chunk in progress at least this often; a killed recorder '
                         'loses at most this much [s].',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0, step=0.0)]))
-        self.declare_parameter('discovery_period_s', 0.5, ParameterDescriptor(
+        self.declare_parameter('discovery_period_s', 0.1, ParameterDescriptor(
             description='How often the graph is polled for new topics and publishers [s].',
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)]))
         self.declare_parameter('qos', 'reliable', ParameterDescriptor(
@@ -262,6 +262,7 @@ class _StopRequest:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run gyrocompass_sim recorder_node``."""
+    stop = _StopRequest()  # first: a signal during start-up still ends the run cleanly
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as err:  # noqa: BLE001 - rcl's argument errors come as RCLError
@@ -269,7 +270,6 @@ def main(args: list[str] | None = None) -> int:
         print(f'{NODE_NAME}: error: {message[0] if message else type(err).__name__}',
               file=sys.stderr)
         return 2
-    stop = _StopRequest()
     # rclpy's EventsExecutor (rclpy 7.1) never returns from spin() on SIGINT/SIGTERM and its
     # spin_once() fails, so the single-threaded executor is used.
     executor = SingleThreadedExecutor()
