@@ -24,6 +24,7 @@ is the ``(bag) -> list[str]`` check that reads them from a bag.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 import json
 import math
@@ -87,6 +88,12 @@ class Tolerance:
             ``estimate_every_s`` of state stamps, so a node that filed a different
             latest state can refresh it one report later, as it appears or vanishes.
 
+        segment_boundary_s: a node that lost the motion (or the state) of a sample next
+            to a segment change files the state into the segment before (or reports the
+            new segment with the state before): a report whose segment is the one on the
+            other side of a change within this time of its stamp is not compared. (Losing
+            every message of a longer stretch shows as differences.)
+
     ``max_omega_ratio`` off a turn is max |Omega| / nu over the samples of the
     segment the node filed: a subset of the bag's, holding the one at the stamp, so it
     must lie between |Omega| / nu at the stamp and the re-made value.
@@ -96,6 +103,7 @@ class Tolerance:
     atol_nu: float = 1e-12
     turn_range_rtol: float = 1e-2
     measured_rtol: float = 1e-3
+    segment_boundary_s: float = 1.0
 
 
 LIVE_TOLERANCE = Tolerance()
@@ -205,21 +213,46 @@ class _Replay:
     def __init__(self, states_and_motions: Iterable, config: MonitorConfig):
         self.monitor = StabilityMonitor(config)
         self._items = iter(states_and_motions)
-        self._next = next(self._items, None)
+        self._ahead = deque()  # read from the stream, not filed yet
+        self.segment = None    # (index, kind) of the latest motion filed
+        self.previous = None   # the segment before it
+        self.changed_ns = 0    # the stamp of the first motion of self.segment
+
+    def _pull(self) -> bool:
+        msg = next(self._items, None)
+        if msg is not None:
+            self._ahead.append(msg)
+        return msg is not None
 
     def file(self, msg) -> None:
         if hasattr(msg, 'segment_kind'):
+            segment = (int(msg.segment_index), msg.segment_kind)
+            if segment != self.segment:
+                self.previous, self.segment, self.changed_ns = self.segment, segment, stamp_ns(msg.header.stamp)
             self.monitor.on_motion(msg)
         else:
             self.monitor.on_state(msg)
 
     def advance_to(self, until_ns: int) -> None:
         """File every message stamped <= ``until_ns``."""
-        msg = self._next
-        while msg is not None and stamp_ns(msg.header.stamp) <= until_ns:
-            self.file(msg)
-            msg = next(self._items, None)
-        self._next = msg
+        while self._ahead or self._pull():
+            if stamp_ns(self._ahead[0].header.stamp) > until_ns:
+                return
+            self.file(self._ahead.popleft())
+
+    def neighbour_segments(self, at_ns: int, window_ns: int) -> set:
+        """The segments on the other side of a segment change within ``window_ns`` of ``at_ns``."""
+        out = set()
+        if self.previous is not None and at_ns - self.changed_ns <= window_ns:
+            out.add(self.previous)
+        while (not self._ahead or stamp_ns(self._ahead[-1].header.stamp) <= at_ns + window_ns) and self._pull():
+            pass
+        for msg in self._ahead:
+            if stamp_ns(msg.header.stamp) > at_ns + window_ns:
+                break
+            if hasattr(msg, 'segment_kind') and (int(msg.segment_index), msg.segment_kind) != self.segment:
+                out.add((int(msg.segment_index), msg.segment_kind))
+        return out
 
 
 def recheck_reports(states_and_motions_in_order: Iterable, recorded_reports: Iterable, *,
@@ -249,6 +282,10 @@ def recheck_reports(states_and_motions_in_order: Iterable, recorded_reports: Ite
         if output.report is None:
             diffs.add('report', f'{where}: the monitor makes none ({sr.LEVEL_NAMES[output.level]}: {output.text})')
             continue
+        segment = (int(recorded.segment_index), recorded.segment_kind)
+        if tolerance is not None and segment != (output.report.segment_index, output.report.segment_kind) and \
+                segment in replay.neighbour_segments(at_ns, round(tolerance.segment_boundary_s * 1e9)):
+            continue  # made across a segment change (see Tolerance.segment_boundary_s)
         for name, a, b in compare_report(recorded, output.report, tolerance):
             diffs.add(name, f'{where}: recorded {_text(a)}, re-made {_text(b)}')
     return diffs.lines(count, 'reports')
@@ -293,7 +330,7 @@ def recheck_run(messages_in_log_order: Iterable, config: MonitorConfig, *, node_
     """
     replay = _Replay((), config)
     diffs = _Differences()
-    events: list = []  # (time, topic, message) of reports and diagnostics not yet re-made
+    events: deque = deque()  # (time, topic, message) of reports and diagnostics not yet re-made
     counts = {'reports': 0, 'times': 0}
     own_name = f'{node_name}: {STATUS_NAME}'
 
@@ -302,7 +339,7 @@ def recheck_run(messages_in_log_order: Iterable, config: MonitorConfig, *, node_
             at_ns = events[0][0]
             group = []
             while events and events[0][0] == at_ns:
-                group.append(events.pop(0))
+                group.append(events.popleft())
             output = replay.monitor.report(at_ns)
             counts['times'] += 1
             where = f'at {_seconds(at_ns)}'
@@ -370,15 +407,18 @@ def check_stability(bag) -> list[str]:
         config = monitor_config_of(bag)
     except (ConfigError, ValueError) as err:
         return [f'{STABILITY_RECORD_NAME} record: {err}']
-    if RUN_RECORD_NAME in bag.records and STABILITY_RECORD_NAME in bag.records:
-        wanted = [topics.STATE, topics.MOTION, topics.STABILITY]
-        if topics.DIAGNOSTICS in present:
-            wanted.append(topics.DIAGNOSTICS)
-        stream = ((m.topic, m.log_time_ns, msg) for m, msg in bag.deserialized(wanted))
-        return recheck_run(stream, config)
-    reports = [msg for _, msg in bag.deserialized([topics.STABILITY])]
-    if reports and all(math.isnan(r.angular_momentum) for r in reports):
-        # stability_node knows Bashirov's fields only from its scenario_file: it had none.
-        config = MonitorConfig.from_values(config.parameter_dict())
-    states_and_motions = (msg for _, msg in bag.deserialized([topics.STATE, topics.MOTION]))
-    return recheck_reports(states_and_motions, reports, config=config, tolerance=LIVE_TOLERANCE)
+    try:
+        if RUN_RECORD_NAME in bag.records and STABILITY_RECORD_NAME in bag.records:
+            wanted = [topics.STATE, topics.MOTION, topics.STABILITY]
+            if topics.DIAGNOSTICS in present:
+                wanted.append(topics.DIAGNOSTICS)
+            stream = ((m.topic, m.log_time_ns, msg) for m, msg in bag.deserialized(wanted))
+            return recheck_run(stream, config)
+        reports = [msg for _, msg in bag.deserialized([topics.STABILITY])]
+        if reports and all(math.isnan(r.angular_momentum) for r in reports):
+            # stability_node knows Bashirov's fields only from its scenario_file: it had none.
+            config = MonitorConfig.from_values(config.parameter_dict())
+        states_and_motions = (msg for _, msg in bag.deserialized([topics.STATE, topics.MOTION]))
+        return recheck_reports(states_and_motions, reports, config=config, tolerance=LIVE_TOLERANCE)
+    except RuntimeError as err:  # rclpy's RMWError: a message its type does not decode
+        return [f'stopped at a message that does not deserialize ({str(err).splitlines()[0].split(", at /")[0]})']
