@@ -10,6 +10,10 @@ Runs every check of :data:`CHECKS` on the bag and lists the differences they fin
 * ``reproduction`` (:func:`gyrocompass_sim.bag.reproduce.reproduction_differences`): the
   simulation re-run from the configuration in the bag makes every recorded message of the
   simulation's topics again, exactly (up to CDR alignment padding), and none is missing.
+* ``stability`` (:func:`gyrocompass_sim.bag.recheck_stability.check_stability`): the stability
+  reports re-made from the recorded state and motion streams agree with the recorded ones:
+  bit for bit, with the diagnostics, for a batch bag; within a stated tolerance for a live
+  recording.
 
 ``gyrocompass check --salvage BAG [--out DIR]`` rebuilds a bag whose writer was killed (no
 footer or summary, a partial last chunk, no metadata.yaml) into the new directory DIR (default
@@ -37,6 +41,7 @@ _PROG = 'gyrocompass check'
 CHECKS: tuple[tuple[str, str], ...] = (
     ('structure', 'gyrocompass_sim.bag.check:structure_differences'),
     ('reproduction', 'gyrocompass_sim.bag.reproduce:reproduction_differences'),
+    ('stability', 'gyrocompass_sim.bag.recheck_stability:check_stability'),
 )
 
 
