@@ -27,13 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--version', action='version', version=f'gyrocompass_sim {__version__}')
     sub = parser.add_subparsers(title='commands', metavar='COMMAND', parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f'gyrocompass_sim.commands.{name}')
-        except ModuleNotFoundError as err:
-            if err.name != f'gyrocompass_sim.commands.{name}':
-                raise
-            continue  # a command not built yet
-        module.register(sub)
+        importlib.import_module(f'gyrocompass_sim.commands.{name}').register(sub)
     return parser
 
 
