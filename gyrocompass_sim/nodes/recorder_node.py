@@ -39,6 +39,7 @@ import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
@@ -135,8 +136,11 @@ class RecorderNode(Node):
         self._config_clients: tuple[Any, Any] | None = None
         self._now_ns = self.get_clock().now
         self._discover()
+        # On the steady clock: with use_sim_time the node's clock stands still until /clock
+        # comes, and topics must be found before that.
         self._poll_timer = self.create_timer(
-            min(value('discovery_period_s'), value('flush_interval_s') / 2), self._on_timer)
+            min(value('discovery_period_s'), value('flush_interval_s') / 2), self._on_timer,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {output} (topics {sorted(self._wanted)}, '
                                f'prefixes {list(self._prefixes)})')
 
