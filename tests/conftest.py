@@ -11,3 +11,6 @@ import random
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # 1..101: the domains whose DDS ports stay below Linux's ephemeral range.
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+# Loopback UDP only: Fast DDS's shared-memory segments outlive a process killed with -9 (the
+# fault tests do that), and a stale one has silently swallowed a later test's traffic.
+os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
