@@ -29,7 +29,7 @@ from gyrocompass_sim.simulator import SimulationDiverged, Simulator
 
 NODE_NAME = 'gyrocompass_node'
 RUNTIME_PARAMETERS = ('real_time_factor',)  # the rest define the run and are read-only
-ACK_TIMEOUT_S = 2.0
+ACK_TIMEOUT_S = 5.0
 MATCH_TIMEOUT_S = 30.0
 ACK_TIMEOUT_AFTER_STALL_S = 0.05
 
@@ -140,8 +140,9 @@ class GyrocompassNode(Node):
     def _wait_for_subscribers(self) -> None:
         """Wait until reliable subscribers hold everything sent, so none is outrun.
 
-        A subscriber that stops acknowledging must not stall the run: after the first
-        timeout the wait shrinks to a token one, and that subscriber may lose messages.
+        A subscriber that stops acknowledging must not stall the run: after a timeout the
+        wait shrinks to a token one (that subscriber may lose messages) until every
+        subscriber has caught up again, which restores the full wait.
         """
         if not self.reliable:
             return
@@ -158,9 +159,12 @@ class GyrocompassNode(Node):
                 if self._ack_timeout_s > ACK_TIMEOUT_AFTER_STALL_S:
                     self.get_logger().warning(
                         f'a subscriber of {pub.topic_name} did not acknowledge within {self._ack_timeout_s:g} s; '
-                        'no longer waiting for it (it may lose messages)')
+                        'not waiting for it until it catches up (it may lose messages)')
                     self._ack_timeout_s = ACK_TIMEOUT_AFTER_STALL_S
                 return
+        if self._ack_timeout_s < ACK_TIMEOUT_S:
+            self.get_logger().info('every subscriber has caught up; pacing by acknowledgements again')
+            self._ack_timeout_s = ACK_TIMEOUT_S
 
     def destroy_node(self):
         if self.udp is not None:

@@ -64,8 +64,11 @@ ROS_OWN_PARAMETERS = frozenset(('use_sim_time', 'start_type_description_service'
 _MAX_SPLIT_BYTES = 2**62
 # How long a stop signal may wait for the executor to return to Python.
 _SIGNAL_LATENCY_S = 0.1
-# How long messages already received are still taken after a stop signal.
-_DRAIN_S = 0.2
+# After a stop signal, messages already received (queued in keep-all readers, which a
+# faster-than-real-time publisher fills) are taken until none comes for _DRAIN_QUIET_S,
+# for at most _DRAIN_MAX_S.
+_DRAIN_QUIET_S = 0.2
+_DRAIN_MAX_S = 20.0
 
 
 class ParameterError(ValueError):
@@ -285,9 +288,12 @@ def main(args: list[str] | None = None) -> int:
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=_SIGNAL_LATENCY_S)
         # Take what had arrived when the signal came, then finish the bag.
-        drain_until = time.monotonic() + _DRAIN_S
-        while rclpy.ok() and time.monotonic() < drain_until:
-            executor.spin_once(timeout_sec=_DRAIN_S / 10)
+        give_up = time.monotonic() + _DRAIN_MAX_S
+        quiet_since, count = time.monotonic(), node.writer.message_count
+        while rclpy.ok() and time.monotonic() - quiet_since < _DRAIN_QUIET_S and time.monotonic() < give_up:
+            executor.spin_once(timeout_sec=_DRAIN_QUIET_S / 10)
+            if node.writer.message_count != count:
+                quiet_since, count = time.monotonic(), node.writer.message_count
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BagError, ParameterError, OSError) as err:
