@@ -98,6 +98,7 @@ def killed_recording(tmp_path):
         recorder.wait(timeout=10)
     finally:
         stop(recorder, signal.SIGKILL)
+        recorder.stderr.close()
         stop(node)
     return bag, killed_at_ns
 
