@@ -89,6 +89,12 @@ def stability_record(config: MonitorConfig) -> dict:
 # high publishing rates.
 CHUNK_MESSAGES = 4096
 
+# A chunk per minute of simulated time (a fraction of a second of the run's wall time) is
+# what a killed run loses. The recorder's one a second would make a batch bag 1.5x as
+# large, its writing ~10 % slower, and the writer's chunk index, held in memory to the
+# end, 60x as long (measured at 10 Hz: 11 against 7 MiB an hour).
+FLUSH_INTERVAL_NS = 60_000_000_000
+
 
 class _Reporter:
     """The batch mode's stability_node: files the state and motion, reports at t_k = k / rate."""
@@ -176,7 +182,7 @@ def run_to_bag(scenario: Scenario, bag_dir: Path, epoch_ns: int, progress=None,
     factory = MessageFactory(scenario, epoch_ns)
     qos = NODE_QOS[scenario.qos]
     samples = 0
-    with BagWriter(bag_dir, config=scenario.parameter_dict,
+    with BagWriter(bag_dir, config=scenario.parameter_dict, flush_interval_ns=FLUSH_INTERVAL_NS,
                    metadata_records={RUN_RECORD_NAME: run_record(scenario, epoch_ns),
                                      STABILITY_RECORD_NAME: stability_record(monitor_config)}) as writer:
         for name, type_name in topics.SIMULATION_TOPICS.items():

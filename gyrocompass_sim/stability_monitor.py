@@ -203,7 +203,8 @@ def _kv(key: str, value) -> tuple:
 class StabilityMonitor:
     """Stability of the gyrocompass on the segment in progress, from its state and motion streams."""
 
-    def __init__(self, config: MonitorConfig = MonitorConfig()):
+    def __init__(self, config: MonitorConfig | None = None):
+        config = MonitorConfig() if config is None else config
         self.config = config
         self.warn_margin_ratio = config.warn_margin_ratio
         self.stale_timeout_ns = round(config.stale_timeout_s * 1e9)
@@ -222,9 +223,8 @@ class StabilityMonitor:
 
     # ---- input -------------------------------------------------------------------------
 
-    # Filing runs for every message (20 a second per 10 Hz of the simulation, in the batch
-    # mode between its own writes): each rclpy field read is a Python property, so the
-    # stamps are read only when a report needs them.
+    # Filing runs for every message, two a sample: each rclpy field read is a Python
+    # property call, so the input's stamp is read only when a report needs it.
 
     def on_state(self, msg, received_ns: int | None = None) -> None:
         """File a GyroState; ``received_ns``: when it came on the caller's clock (default its stamp)."""
