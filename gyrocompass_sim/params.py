@@ -23,7 +23,8 @@ class ParameterError(ConfigError):
     """A parameter value outside what is allowed; the message is one line naming it."""
 
     def __init__(self, name: str, value, allowed: str):
-        super().__init__(f'parameter {name} = {value!r}: {allowed}')
+        shown = name if isinstance(name, str) and name.isprintable() else repr(name)
+        super().__init__(f'parameter {shown} = {value!r}: {allowed}')
         self.name = name
         self.value = value
         self.allowed = allowed

@@ -78,8 +78,15 @@ def encode_config(config: Mapping[str, object]) -> dict[str, str]:
 
 
 def decode_config(record: Mapping[str, str]) -> dict[str, object]:
-    """The inverse of :func:`encode_config`."""
-    return {name: json.loads(text) for name, text in record.items()}
+    """The inverse of :func:`encode_config`; BagError for a value that is not JSON."""
+    out = {}
+    for name, text in record.items():
+        try:
+            out[name] = json.loads(text)
+        except ValueError:
+            raise BagError(f'the {CONFIG_RECORD_NAME} record holds a value for {name!r} that is not JSON: '
+                           f'{text[:40]!r}') from None
+    return out
 
 
 @dataclasses.dataclass(frozen=True)

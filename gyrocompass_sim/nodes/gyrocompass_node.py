@@ -11,10 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
-import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
@@ -22,7 +20,8 @@ from rosgraph_msgs.msg import Clock
 from gyrocompass_sim import params, topics
 from gyrocompass_sim.messages import MessageFactory, to_time
 from gyrocompass_sim.nodes.qos import PACING_SAMPLES, topic_qos, use_fast_heartbeat
-from gyrocompass_sim.nodes.ros_parameters import declare_and_read, ros_init_error
+from gyrocompass_sim.nodes.entry import run_node
+from gyrocompass_sim.nodes.ros_parameters import declare_and_read
 from gyrocompass_sim.nmea import UdpSender
 from gyrocompass_sim.scenario import Scenario, scenario_from_parameters
 from gyrocompass_sim.simulator import SimulationDiverged, Simulator
@@ -180,32 +179,8 @@ def _import(dotted: str):
 def main(args=None) -> int:
     """Entry point of ``ros2 run gyrocompass_sim gyrocompass_node``."""
     use_fast_heartbeat()
-    try:
-        rclpy.init(args=args)
-    except RCLError as err:  # e.g. a --params-file that does not exist or does not parse
-        print(f'{NODE_NAME}: error: {ros_init_error(err)}', file=sys.stderr)
-        return 2
-    node = None
-    executor = SingleThreadedExecutor()
-    status = 0
-    try:
-        node = GyrocompassNode()
-        executor.add_node(node)
-        node.run(executor)
-    except params.ConfigError as err:
-        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
-        status = 2
-    except SimulationDiverged as err:
-        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
-        status = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(NODE_NAME, GyrocompassNode, args, body=lambda node, executor: node.run(executor),
+                    failures=(SimulationDiverged,))
 
 
 if __name__ == '__main__':

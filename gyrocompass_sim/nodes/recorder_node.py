@@ -46,6 +46,8 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.signals import SignalHandlerOptions
 
 from gyrocompass_sim import topics as topic_names
+from gyrocompass_sim.nodes.ros_parameters import init_ros
+from gyrocompass_sim.params import ConfigError
 from gyrocompass_sim.bag import qos as qos_mod
 from gyrocompass_sim.bag.errors import BagError
 from gyrocompass_sim.bag.reader import message_class
@@ -271,11 +273,9 @@ def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run gyrocompass_sim recorder_node``."""
     stop = _StopRequest()  # first: a signal during start-up still ends the run cleanly
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as err:  # noqa: BLE001 - rcl's argument errors come as RCLError
-        message = str(err).strip().splitlines()
-        print(f'{NODE_NAME}: error: {message[0] if message else type(err).__name__}',
-              file=sys.stderr)
+        init_ros(args, signal_handler_options=SignalHandlerOptions.NO)
+    except ConfigError as err:
+        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
         return 2
     # rclpy's EventsExecutor (rclpy 7.1) never returns from spin() on SIGINT/SIGTERM and its
     # spin_once() fails, so the single-threaded executor is used.

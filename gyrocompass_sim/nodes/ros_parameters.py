@@ -61,6 +61,33 @@ def _plain(value):
     return value
 
 
+def init_ros(args=None, **kwargs) -> None:
+    """rclpy.init, with rcl's own complaint about a bad command line held back.
+
+    rcl logs "Failed to parse global arguments" to stderr itself before the exception
+    that says why; the caller prints one line instead. Raises ConfigError with it.
+    """
+    import os
+    import tempfile
+
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+
+    sys_stderr = 2
+    saved = os.dup(sys_stderr)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), sys_stderr)
+        try:
+            rclpy.init(args=args, **kwargs)
+        except RCLError as err:
+            raise params.ConfigError(ros_init_error(err)) from None
+        finally:
+            os.dup2(saved, sys_stderr)
+            os.close(saved)
+        held.seek(0)
+        os.write(sys_stderr, held.read())  # what rcl said on a good start (warnings) still shows
+
+
 def ros_init_error(err: Exception) -> str:
     """rcl's complaint about the command line, shortened to its first clause."""
     text = str(err).splitlines()[0] if str(err) else type(err).__name__

@@ -26,9 +26,6 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import sys  # noqa: E402
 
-import rclpy  # noqa: E402
-from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
@@ -36,7 +33,8 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from gyrocompass_msgs.msg import GyroState, ShipMotion, StabilityReport  # noqa: E402
 
 from gyrocompass_sim import messages, params, stability_monitor, topics  # noqa: E402
-from gyrocompass_sim.nodes.ros_parameters import declare_and_read, ros_init_error  # noqa: E402
+from gyrocompass_sim.nodes.entry import run_node  # noqa: E402
+from gyrocompass_sim.nodes.ros_parameters import declare_and_read  # noqa: E402
 from gyrocompass_sim.scenario import load_scenario  # noqa: E402
 from gyrocompass_sim.stability_monitor import MonitorConfig, StabilityMonitor  # noqa: E402
 
@@ -87,29 +85,7 @@ class StabilityNode(Node):
 
 def main(args=None) -> int:
     """Entry point of ``ros2 run gyrocompass_sim stability_node``; 0 on SIGINT/SIGTERM, 2 on bad parameters."""
-    try:
-        rclpy.init(args=args)
-    except RCLError as err:
-        print(f'{NODE_NAME}: error: {ros_init_error(err)}', file=sys.stderr)
-        return 2
-    node = None
-    executor = SingleThreadedExecutor()
-    status = 0
-    try:
-        node = StabilityNode()
-        executor.add_node(node)
-        executor.spin()
-    except params.ConfigError as err:
-        print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(NODE_NAME, StabilityNode, args)
 
 
 if __name__ == '__main__':
