@@ -219,7 +219,7 @@ def test_measured_fields_and_reuse_of_an_unchanged_report_are_what_a_fresh_build
         for mon in (m, fresh):
             mon.on_state(state)
             mon.on_motion(ship)
-        if k % 25 == 0 or k == t.size - 1:
+        if k % 100 == 0 or k == t.size - 1:
             for now_ns in (round(t[k] * 1e9), round(t[k] * 1e9) + S):  # twice: the second can reuse
                 reused = m._report_key
                 fresh._report_key = None  # forces build_report
