@@ -281,6 +281,8 @@ def estimate_oscillation(t_s, samples, n_modes: int = 1, offset: bool = True, mi
         return _nan('too few samples', int(t.size), duration)
     if duration <= 0.0 or duration < min_duration_s:
         return _nan('window too short', int(t.size), duration)
+    if not np.any(y):  # a settled, noise-free compass: nothing oscillates, nothing to fit
+        return _nan('the signal is zero', int(t.size), duration)
     grid, yu, _ = _uniform(t, y)
     signal_scale = _robust_scale(_centred(y))
     scale = signal_scale if signal_scale > 0.0 else float(np.max(np.abs(y))) or 1.0

@@ -232,9 +232,17 @@ def test_runtime_parameters_are_validated_and_the_node_keeps_running(ros):
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_signals_end_the_node_cleanly(sig):
+def test_signals_end_the_node_cleanly(ros, sig):
     proc = subprocess.Popen([NODE, '--ros-args', '-p', 'publish_rate_hz:=100.0'], stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)
+    # Signal a running node: wait for its first samples, however slowly it starts under load.
+    node = rclpy.create_node('test_signal_listener')
+    got = []
+    node.create_subscription(Heading, '/gyrocompass/heading', got.append, 10)
+    deadline = time.monotonic() + 60
+    while len(got) < 5 and time.monotonic() < deadline and proc.poll() is None:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    node.destroy_node()
+    assert len(got) >= 5
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=20)
     assert proc.returncode == 0
