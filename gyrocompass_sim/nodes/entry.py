@@ -49,6 +49,11 @@ def run_node(name: str, make_node, args=None, *, body=spin, failures=()) -> int:
         status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # A signal that lands inside rclpy's take surfaces as a RuntimeError from pybind11
+        # ("Unable to convert call argument"); once shutdown has begun it is the shutdown.
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown()
         if node is not None:
