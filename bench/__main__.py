@@ -221,9 +221,13 @@ def write_markdown(results: dict) -> None:
     for name, e in results.items():
         value = _fmt(e.get('value')) if not e.get('error') else f'**failed**: {e["error"]}'
         goal = e.get('goal_met')
+        baseline = e.get('baseline')
+        baseline = '(in results.json)' if isinstance(baseline, (dict, list)) else _fmt(baseline)
+        if e.get('baseline_meaning'):
+            baseline += f' ({e["baseline_meaning"]})'
         lines.append('| {} | {} | {} | {} | {} | {} | {} | {} | `{}` |'.format(
             f'`{name}`', value.replace('|', '/'), _fmt(e.get('unit')), _fmt(e.get('ratio')),
-            _fmt(e.get('ratio_meaning')).replace('|', '/'), _fmt(e.get('baseline')),
+            _fmt(e.get('ratio_meaning')).replace('|', '/'), baseline.replace('|', '/'),
             _fmt(goal) if goal is not None else '-', (e.get('measured') or '-')[:10], e.get('command', '-')))
     lines += ['', 'Further figures of each benchmark (percentiles, per-rate results, memory curves, '
               'breakdowns) are in `bench/results.json`.', '']

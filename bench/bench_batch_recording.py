@@ -17,6 +17,9 @@ Both sides are timed on the wall clock (``value``, ``baseline``: messages/s) and
 clock of their process; ``ratio`` is taken on CPU time, which the other work on a shared
 machine perturbs far less than wall time (``ratio_wall_clock`` is given too).
 
+Memory: ``rss_growth`` = (peak RSS after the warm-up, the first 10 % of the run - RSS at its end)
+/ RSS at its end; flat means below 10 % (``memory_goal_met``).
+
 ``breakdown_cpu_us_per_message``: the floor's messages again, stage by stage (simulator,
 MessageFactory, stability monitor, serialize_message, BagWriter.write, plain mcap add_message),
 CPU microseconds per message of the four main topics, so a ratio below the goal says where
@@ -37,6 +40,7 @@ BATCH_HOURS = float(os.environ.get('BENCH_BATCH_HOURS', '24'))
 FLOOR_HOURS = 1.0  # 144 004 messages: ~120 MiB of message objects held at once
 RATE_HZ = 10.0
 GOAL = 0.5
+MEMORY_LIMIT = 0.10  # "memory stays flat": the soak's limit
 
 
 def _scenario(hours: float):
@@ -197,6 +201,14 @@ def run() -> dict:
     rate_cpu = batch['messages'] / batch['cpu_s']
     floor_cpu = floor['messages'] / floor['cpu_s']
     ratio = rate_cpu / floor_cpu
+    growth = memory['rss_growth']
+    breakdown = floor['breakdown_cpu_us_per_message']
+    summary = (f'{BATCH_HOURS:g} h at {RATE_HZ:g} Hz: {batch["messages"]:,} messages in {batch["wall_s"]:.0f} s '
+               f'({batch["cpu_s"]:.0f} s CPU), {rate_cpu:,.0f} messages per CPU second against a floor of '
+               f'{floor_cpu:,.0f}; CPU us per message: ' + ', '.join(
+                   f'{k.replace("_", " ")} {v}' for k, v in breakdown.items() if not isinstance(v, str))
+               + (f'; RSS {memory["rss_after_warmup_mib"]:.0f} -> {memory["rss_peak_mib"]:.0f} MiB '
+                  f'({growth * 100:.0f} % after warm-up)' if growth is not None else ''))
     return {'batch_recording': {
         'value': round(rate_wall), 'unit': 'messages/s',
         'ratio': round(ratio, 3),
@@ -206,13 +218,16 @@ def run() -> dict:
         'baseline': round(floor['messages'] / floor['wall_s']),
         'baseline_meaning': 'floor messages/s (wall clock)',
         'goal_met': ratio >= GOAL,
+        'memory_goal_met': growth is not None and growth < MEMORY_LIMIT,
+        'memory_goal': f'RSS growth after warm-up < {MEMORY_LIMIT:g} (flat)',
+        'summary': summary,
         'ratio_wall_clock': round(rate_wall / (floor['messages'] / floor['wall_s']), 3),
         'messages_per_cpu_s': round(rate_cpu), 'floor_messages_per_cpu_s': round(floor_cpu),
         'simulated_hours': BATCH_HOURS, 'rate_hz': RATE_HZ, 'messages': batch['messages'],
         'wall_s': round(batch['wall_s'], 1), 'cpu_s': round(batch['cpu_s'], 1),
         'real_time_factor': round(batch['simulated_s'] / batch['wall_s']),
         'bag_mib': round(bag_bytes / 2**20, 1),
-        'rss_growth': None if memory['rss_growth'] is None else round(memory['rss_growth'], 4),
+        'rss_growth': None if growth is None else round(growth, 4),
         'rss_mib': {k: round(v, 1) for k, v in memory.items() if k.endswith('_mib')},
         'floor_messages': floor['messages'],
         'breakdown_cpu_us_per_message': floor['breakdown_cpu_us_per_message'],
