@@ -57,6 +57,8 @@ class GyrocompassNode(Node):
         msg_types = {topics.HEADING: 'gyrocompass_msgs.msg.Heading', topics.IMU: 'sensor_msgs.msg.Imu',
                      topics.STATE: 'gyrocompass_msgs.msg.GyroState', topics.MOTION: 'gyrocompass_msgs.msg.ShipMotion',
                      topics.NMEA: 'std_msgs.msg.String'}
+        if s.nmea.rate_hz <= 0.0:  # no sentences: no topic, and nothing to wait for on it
+            del msg_types[topics.NMEA]
         self.pubs = {name: self.create_publisher(_import(t), name, qos) for name, t in msg_types.items()}
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topic_qos('reliable')) \
             if self.publish_clock else None
