@@ -18,6 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import String
 
+from gyrocompass_sim.nmea import checksum
 from gyrocompass_sim.nodes.qos import receiver_qos
 
 NODE = str(Path(get_package_prefix('gyrocompass_sim')) / 'lib' / 'gyrocompass_sim' / 'gyrocompass_node')
@@ -247,3 +248,52 @@ def test_signals_end_the_node_cleanly(ros, sig):
     _, stderr = proc.communicate(timeout=20)
     assert proc.returncode == 0
     assert 'Traceback' not in stderr
+
+
+def test_nmea_sentences_arrive_over_udp_and_parse():
+    import socket
+
+    import pynmea2
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(('127.0.0.1', 0))
+    receiver.settimeout(30.0)
+    port = receiver.getsockname()[1]
+    proc = subprocess.Popen([NODE, '--ros-args', '-p', 'nmea.udp_host:=127.0.0.1', '-p', f'nmea.udp_port:={port}',
+                             '-p', 'nmea.rate_hz:=5.0', '-p', 'start.heading_deg:=123.0', '-p', 'duration_s:=4.0',
+                             '-p', 'real_time_factor:=4.0'], stderr=subprocess.PIPE, text=True)
+    try:
+        datagrams = [receiver.recv(200) for _ in range(9)]
+    finally:
+        proc.wait(timeout=30)
+        receiver.close()
+    assert all(d.endswith(b'\r\n') for d in datagrams)
+    texts = [d.decode('ascii').strip() for d in datagrams]
+    # pynmea2 1.19 knows no THS: its checksum is checked by hand.
+    for text in (t for t in texts if t.startswith('$HETHS')):
+        body, _, given = text[1:].partition('*')
+        assert given == checksum(body) and body.split(',')[-1] == 'S'
+    sentences = [pynmea2.parse(t, check=True) for t in texts if not t.startswith('$HETHS')]
+    hdt = [s for s in sentences if s.sentence_type == 'HDT']
+    assert hdt and all(float(s.heading) == pytest.approx(123.0, abs=0.05) for s in hdt)
+    assert {s.sentence_type for s in sentences} >= {'HDT', 'ROT'}
+
+
+def test_the_nonlinear_model_runs_in_the_node(ros):
+    node = rclpy.create_node('test_bashirov_listener')
+    got = []
+    node.create_subscription(GyroState, '/gyrocompass/state', got.append, receiver_qos('reliable'))
+    proc = subprocess.Popen([NODE, '--ros-args', '-p', 'model:=bashirov', '-p', 'gyro.initial_azimuth_error_deg:=60.0',
+                             '-p', 'duration_s:=600.0', '-p', 'publish_rate_hz:=1.0', '-p', 'real_time_factor:=0.0',
+                             '-p', 'wait_for_subscribers:=1'], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 90
+    while len(got) < 601 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    _, stderr = proc.communicate(timeout=30)
+    node.destroy_node()
+    assert proc.returncode == 0, stderr
+    assert len(got) == 601 and {s.model for s in got} == {'bashirov'}
+    # Released 60 deg off the meridian at rest: the swing starts back towards it, H is conserved.
+    assert math.degrees(got[0].heading_error) == pytest.approx(60.0, abs=1e-6)
+    assert got[-1].heading_error < got[0].heading_error
+    hamiltonian = [s.hamiltonian for s in got]
+    assert max(hamiltonian) - min(hamiltonian) < 1e-8 * abs(hamiltonian[0])
