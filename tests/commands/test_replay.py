@@ -206,7 +206,10 @@ def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count, offset_s
     lag = published - scheduled
     deviation = np.abs(lag - np.median(lag))
     assert np.median(deviation) < 0.003
-    assert np.median(deviation[-max(len(deviation) // 10, 3):]) < 0.003
+    # No drift by the end either: the median over the last quarter, at least 20 arrivals,
+    # so that one scheduler stall of the shared machine (a 50 ms hiccup the replay then
+    # catches up on, seen at rate 10) does not decide it; the bound stays 3 ms.
+    assert np.median(deviation[-max(len(deviation) // 4, 20):]) < 0.003
     assert np.percentile(deviation, 90) < 0.050
     # /clock: bag time from the start offset on, increasing, at about 50 Hz while playing.
     clock_ns = [ns for _, ns in recording.clock]
