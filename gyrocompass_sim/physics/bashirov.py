@@ -379,7 +379,32 @@ def published_outputs(alpha, beta, alpha_rate, beta_rate, p_alpha, p_beta, H) ->
             'heading_error': alpha}
 
 
-class BashirovModel:
+def check_rtol(rtol: float) -> float:
+    """The integrator tolerance both steppers accept, or ValueError."""
+    if not (math.isfinite(rtol) and 1e-14 <= rtol <= 1e-3):
+        raise ValueError(f'rtol = {rtol!r}: must be in [1e-14, 1e-3]')
+    return rtol
+
+
+class SteppedModel:
+    """What the full and the averaged stepper share: the time reached and the solver's counts."""
+
+    _solver: object
+    _time_s: float
+
+    @property
+    def time_s(self) -> float:
+        """The last time returned by advance (t0_s before the first call), s."""
+        return self._time_s
+
+    @property
+    def stats(self) -> dict:
+        """Cumulative integrator counts: accepted and rejected steps, f evaluations."""
+        s = self._solver
+        return {'steps': s.steps, 'rejected_steps': s.rejected_steps, 'nfev': s.nfev}
+
+
+class BashirovModel(SteppedModel):
     """The full equations (2.4) of Bashirov (1983), stepped for the simulator.
 
     Args:
@@ -407,8 +432,7 @@ class BashirovModel:
                  initial: BashirovInitialConditions = BashirovInitialConditions(),
                  earth: Earth = EARTH, rtol: float = 1e-10, t0_s: float = 0.0,
                  backend: str = 'auto'):
-        if not (math.isfinite(rtol) and 1e-14 <= rtol <= 1e-3):
-            raise ValueError(f'rtol = {rtol!r}: must be in [1e-14, 1e-3]')
+        check_rtol(rtol)
         self.params = params
         self.initial = initial
         self.system = bashirov_system(params, latitude_rad, earth)
@@ -418,17 +442,6 @@ class BashirovModel:
         self._solver = integrate.Dop853(integrate.MODEL_FULL, self._par, float(t0_s), y0, rtol,
                                         rtol * np.array([1.0, 1.0, h, h]), backend=backend)
         self._time_s = float(t0_s)
-
-    @property
-    def time_s(self) -> float:
-        """The last time returned by advance (t0_s before the first call), s."""
-        return self._time_s
-
-    @property
-    def stats(self) -> dict:
-        """Cumulative integrator counts: accepted and rejected steps, f evaluations."""
-        s = self._solver
-        return {'steps': s.steps, 'rejected_steps': s.rejected_steps, 'nfev': s.nfev}
 
     def advance(self, t_eval_s) -> dict:
         """Integrate to t_eval_s[-1]; the outputs (see the class) at t_eval_s, (m,) arrays."""

@@ -25,8 +25,8 @@ import math
 import numpy as np
 
 from . import integrate
-from .bashirov import (BashirovInitialConditions, BashirovParameters, BashirovSystem,
-                       bashirov_system, check_times, hamiltonian, momenta_from_rates,
+from .bashirov import (BashirovInitialConditions, BashirovParameters, BashirovSystem, SteppedModel,
+                       bashirov_system, check_rtol, check_times, hamiltonian, momenta_from_rates,
                        published_outputs)
 from .earth import EARTH, Earth
 
@@ -125,7 +125,7 @@ def decompose(alpha, beta, alpha_rate, beta_rate, system: BashirovSystem,
     return phi1, n, theta, N
 
 
-class BashirovAveragedModel:
+class BashirovAveragedModel(SteppedModel):
     """The averaged model (4.9)-(4.10) with the nutation of (4.12), stepped for the simulator.
 
     Same constructor and :meth:`advance` as :class:`.bashirov.BashirovModel`, same output
@@ -141,8 +141,7 @@ class BashirovAveragedModel:
                  initial: BashirovInitialConditions = BashirovInitialConditions(),
                  earth: Earth = EARTH, rtol: float = 1e-10, t0_s: float = 0.0,
                  backend: str = 'auto'):
-        if not (math.isfinite(rtol) and 1e-14 <= rtol <= 1e-3):
-            raise ValueError(f'rtol = {rtol!r}: must be in [1e-14, 1e-3]')
+        check_rtol(rtol)
         self.params = params
         self.initial = initial
         self.system = bashirov_system(params, latitude_rad, earth)
@@ -160,15 +159,6 @@ class BashirovAveragedModel:
                                         np.array([phi1, n, theta]), rtol,
                                         rtol * np.array([1.0, 1.0, 1.0]), backend=backend)
         self._time_s = float(t0_s)
-
-    @property
-    def time_s(self) -> float:
-        return self._time_s
-
-    @property
-    def stats(self) -> dict:
-        s = self._solver
-        return {'steps': s.steps, 'rejected_steps': s.rejected_steps, 'nfev': s.nfev}
 
     def advance(self, t_eval_s) -> dict:
         """Integrate to t_eval_s[-1]; the outputs at t_eval_s, (m,) arrays."""
