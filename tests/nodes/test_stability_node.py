@@ -144,7 +144,9 @@ def test_ok_on_a_cruise_with_the_frozen_time_numbers(harness):
     omega = U * math.sin(math.radians(45.0))
     harness.feed(np.arange(0.0, 5.0), [omega] * 5)
     assert harness.wait_level('OK')
-    assert harness.wait_for(lambda: harness.reports)
+    # Reports tick at 20 Hz while the five samples arrive, so earlier ones may carry an earlier stamp;
+    # the node must come to stamp its report with the latest input's time (4 s), never its own clock.
+    assert harness.wait_for(lambda: harness.reports and harness.reports[-1].header.stamp.sec == 4)
     r = harness.reports[-1]
     expected = frozen_analysis(omega, NU, Damping(B, B))
     assert r.frozen_stable and r.stable and not r.periodic
