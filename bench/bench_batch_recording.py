@@ -7,10 +7,11 @@ sample, 3 456 004 messages for 24 h. It runs in a process of its own
 whose progress callback samples the process's RSS after every block (60 s of simulation), so
 the memory curve is the batch mode's alone.
 
-The floor (the baseline): the first ``FLOOR_HOURS`` of the same scenario's messages, built
-beforehand by the same Simulator and MessageFactory, then timed through ``serialize_message``
-plus a plain ``mcap.writer.Writer`` with zstd chunks (the mcap defaults: 1 MiB chunks) into a
-file on the same file system: what any recorder of these messages must at least spend.
+The floor (the baseline): the first ``FLOOR_HOURS`` of the same scenario's messages as rclpy
+message objects (made beforehand: the MessageFactory's bytes, deserialised), then timed
+through ``serialize_message`` plus a plain ``mcap.writer.Writer`` with zstd chunks (the mcap
+defaults: 1 MiB chunks) into a file on the same file system: what any recorder of these
+messages must at least spend.
 ``ratio`` = batch messages/s / floor messages/s; the goal is >= 0.5.
 
 Both sides are timed on the wall clock (``value``, ``baseline``: messages/s) and on the CPU
@@ -20,10 +21,10 @@ machine perturbs far less than wall time (``ratio_wall_clock`` is given too).
 Memory: ``rss_growth`` = (peak RSS after the warm-up, the first 10 % of the run - RSS at its end)
 / RSS at its end; flat means below 10 % (``memory_goal_met``).
 
-``breakdown_cpu_us_per_message``: the floor's messages again, stage by stage (simulator,
-MessageFactory, stability monitor, serialize_message, BagWriter.write, plain mcap add_message),
-CPU microseconds per message of the four main topics, so a ratio below the goal says where
-the time goes.
+``breakdown_cpu_us_per_message``: the floor's hour again, stage by stage: the batch mode's
+(simulator, MessageFactory.encode, the monitor inputs, the stability monitor, BagWriter.write)
+and the floor's (serialize_message, plain mcap add_message), CPU microseconds per message of
+the four main topics, so a ratio below the goal says where the time goes.
 """
 
 from __future__ import annotations
@@ -95,36 +96,33 @@ def _mcap_writer(stream):
     return writer, channels
 
 
-def _monitor_stage(scenario, messages) -> None:
+def _monitor_stage(scenario, inputs) -> None:
     """What the batch mode adds for /gyrocompass/stability and /diagnostics: the monitor fed with
-    every state and motion, a report every simulated second, its two messages serialised."""
-    from rclpy.serialization import serialize_message
-
-    from gyrocompass_sim import topics
-    from gyrocompass_sim.messages import diagnostic_array, stability_report_message
+    every state and motion, a report every simulated second, its two messages encoded."""
+    from gyrocompass_sim.messages import diagnostic_array_cdr, stability_report_cdr
     from gyrocompass_sim.stability_monitor import NODE_NAME, MonitorConfig, StabilityMonitor
 
     config = MonitorConfig(scenario=scenario)
     monitor = StabilityMonitor(config)
-    feed = {topics.STATE: monitor.on_state, topics.MOTION: monitor.on_motion}
     next_ns = 0
-    for topic, msg, ns in messages:
-        while next_ns < ns:
-            output = monitor.report(next_ns)
-            if output.report is not None:
-                serialize_message(stability_report_message(output.report))
-            serialize_message(diagnostic_array(output, NODE_NAME, config.hardware_id))
-            next_ns += round(config.report_period_ns)
-        f = feed.get(topic)
-        if f is not None:
-            f(msg)
+    for states, motions in inputs:
+        for state, motion in zip(states, motions):
+            while next_ns < state.stamp_ns:
+                output = monitor.report(next_ns)
+                if output.report is not None:
+                    stability_report_cdr(output.report)
+                diagnostic_array_cdr(output, NODE_NAME, config.hardware_id)
+                next_ns += round(config.report_period_ns)
+            monitor.file_state(state)
+            monitor.file_motion(motion)
 
 
 def floor_and_breakdown(directory: Path) -> dict:
     """Precompute FLOOR_HOURS of messages, time the floor, and each stage of the batch mode."""
-    from rclpy.serialization import serialize_message
+    from rclpy.serialization import deserialize_message, serialize_message
 
     from gyrocompass_sim import topics
+    from gyrocompass_sim.bag.reader import message_class
     from gyrocompass_sim.bag.writer import BagWriter
     from gyrocompass_sim.batch import NODE_QOS
     from gyrocompass_sim.messages import MessageFactory
@@ -137,8 +135,14 @@ def floor_and_breakdown(directory: Path) -> dict:
     stages['simulator'] = clock.read()
     factory = MessageFactory(scenario, 0)
     clock = _Clock()
-    messages = [m for block in blocks for m in factory.messages(block)]
-    stages['message_factory'] = clock.read()
+    encoded = [factory.encode(block) for block in blocks]
+    stages['message_factory_encode'] = clock.read()
+    clock = _Clock()
+    inputs = [factory.monitor_inputs(block) for block in blocks]
+    stages['monitor_inputs'] = clock.read()
+    classes = {name: message_class(t) for name, t in topics.SIMULATION_TOPICS.items()}
+    messages = [(topic, deserialize_message(data, classes[topic]), ns)
+                for block in encoded for topic, data, ns in block.records()]
     n = len(messages)
 
     # The floor: serialize + add_message of the precomputed messages, in one loop.
@@ -151,17 +155,15 @@ def floor_and_breakdown(directory: Path) -> dict:
         writer.finish()
         floor_wall_s, floor_cpu_s = clock.read()
 
-    try:
-        clock = _Clock()
-        _monitor_stage(scenario, messages)
-        stages['stability_monitor'] = clock.read()
-    except Exception as err:  # noqa: BLE001 - the monitor's API is young; the floor does not need it
-        stages['stability_monitor'] = f'{type(err).__name__}: {err}'
+    clock = _Clock()
+    _monitor_stage(scenario, inputs)
+    stages['stability_monitor'] = clock.read()
 
     clock = _Clock()
     serialized = [(topic, serialize_message(msg), ns) for topic, msg, ns in messages]
     stages['serialize_message'] = clock.read()
     del messages
+    serialized = [record for block in encoded for record in block.records()]  # what the batch mode writes
 
     with open(directory / 'plain.mcap', 'wb') as stream:
         writer, channels = _mcap_writer(stream)

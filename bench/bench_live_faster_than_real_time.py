@@ -52,7 +52,6 @@ def baseline_publisher(duration_s: float) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from rclpy.serialization import serialize_message
 
     from gyrocompass_sim.bag.reader import message_class
     from gyrocompass_sim import topics
@@ -64,10 +63,10 @@ def baseline_publisher(duration_s: float) -> int:
     factory = MessageFactory(scenario, 0)
     samples = []  # one list of (topic, bytes) per sample
     for block in Simulator(scenario):
-        for topic, msg, _ in factory.messages(block):
+        for topic, data, _ in factory.messages(block):
             if topic == topics.HEADING:
                 samples.append([])
-            samples[-1].append((topic, serialize_message(msg)))
+            samples[-1].append((topic, data))
 
     rclpy.init()
     node = Node('bench_transport_ceiling')

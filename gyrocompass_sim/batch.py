@@ -1,13 +1,13 @@
 """The headless batch mode: a scenario simulated straight into a bag, as fast as the machine allows.
 
-The messages come from the same Simulator and MessageFactory as the live node's, and
-are serialised with rclpy's CDR encoder, so a bag from here holds the same bytes as a
-recording of the node (the stability messages by messages.py's CDR encoders: the same
-bytes, with the padding zeroed). Log and publish times are the simulation stamps.
+The messages come from the same Simulator and MessageFactory as the live node's, which
+publishes the very bytes written here; the stability messages come from messages.py's
+CDR encoders (the bytes of serialize_message, padding zeroed). Log and publish times
+are the simulation stamps.
 
 The stability diagnostics come from the same :class:`StabilityMonitor` as
-``stability_node``'s, fed with the same GyroState and ShipMotion objects that go
-into the bag. Report schedule: at simulation times t_k = k / report_rate_hz
+``stability_node``'s, fed with the values of the GyroState and ShipMotion messages that
+go into the bag (:meth:`MessageFactory.monitor_inputs`). Report schedule: at simulation times t_k = k / report_rate_hz
 (k = 0, 1, ...; t = 0 is the epoch, so the stamps are epoch_ns + round(k 1e9 /
 report_rate_hz)), once every sample stamped <= t_k is filed and before any later one,
 up to the last sample's stamp; each gives a ``/diagnostics`` message and, unless
@@ -28,17 +28,15 @@ import os
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 from dataclasses import dataclass  # noqa: E402
-import itertools  # noqa: E402
 import math  # noqa: E402
 from pathlib import Path  # noqa: E402
 import time  # noqa: E402
 
-from rclpy.serialization import serialize_message  # noqa: E402
-
 from gyrocompass_sim import stability_monitor, topics  # noqa: E402
 from gyrocompass_sim.bag import qos as bag_qos  # noqa: E402
 from gyrocompass_sim.bag.writer import BagWriter, encode_config  # noqa: E402
-from gyrocompass_sim.messages import MessageFactory, diagnostic_array_cdr, stability_report_cdr  # noqa: E402
+from gyrocompass_sim.messages import EncodedBlock, MessageFactory, diagnostic_array_cdr, \
+    stability_report_cdr  # noqa: E402
 from gyrocompass_sim.scenario import Scenario  # noqa: E402
 from gyrocompass_sim.simulator import SimulationDiverged, Simulator  # noqa: E402
 from gyrocompass_sim.stability_monitor import MonitorConfig, StabilityMonitor  # noqa: E402
@@ -81,13 +79,12 @@ def stability_record(config: MonitorConfig) -> dict:
     return encode_config(config.parameter_dict())
 
 
-# Messages built, then filed into the monitor, then serialised and written, a chunk at a
-# time: run in three tight loops rather than interleaved message by message, the
-# monitor's share of the run falls from ~40 to ~5 us a sample (10 Hz, one report a
-# second; the interleaved loop keeps evicting each other's code and data from the
-# caches). A chunk of 60 s at 10 Hz is 2400 messages; the bound keeps memory flat at
-# high publishing rates.
-CHUNK_MESSAGES = 4096
+# Messages serialized a block at a time, the monitor fed a chunk of samples at a time,
+# then the chunk written: in tight loops of their own rather than interleaved message
+# by message, the monitor's share of the run falls from ~40 to ~5 us a sample (10 Hz,
+# one report a second; the interleaved loop keeps evicting each other's code and data
+# from the caches). The bound keeps memory flat at high publishing rates.
+CHUNK_SAMPLES = 1024
 
 # A chunk per minute of simulated time (a fraction of a second of the run's wall time) is
 # what a killed run loses. The recorder's one a second would make a batch bag 1.5x as
@@ -101,27 +98,26 @@ class _Reporter:
 
     def __init__(self, config: MonitorConfig, epoch_ns: int):
         self.monitor = StabilityMonitor(config)
-        self.on_sample = {topics.STATE: self.monitor.on_state, topics.MOTION: self.monitor.on_motion}.get
         self.epoch_ns = epoch_ns
         self.period_ns = config.report_period_ns
         self.hardware_id = config.hardware_id
         self.k = 0
         self.next_ns = epoch_ns  # t_k of the next report
 
-    def file(self, chunk: list) -> list:
-        """File the state and motion of ``chunk`` ((topic, message, stamp_ns) in order).
+    def file(self, stamps_ns: list, states: list, motions: list, samples: range) -> list:
+        """File the state and motion of ``samples`` (positions in the block), in order.
 
-        Returns the reports due on the way, as (position in the chunk to write them
+        Returns the reports due on the way, as (position of the sample to write them
         before, [(topic, CDR bytes, stamp_ns)]).
         """
         due = []
-        on_sample = self.on_sample
-        for i, (topic, msg, ns) in enumerate(chunk):
+        file_state, file_motion = self.monitor.file_state, self.monitor.file_motion
+        for i in samples:
+            ns = stamps_ns[i]
             if ns > self.next_ns:
                 due.append((i, self.until(ns)))
-            feed = on_sample(topic)
-            if feed is not None:
-                feed(msg)
+            file_state(states[i])
+            file_motion(motions[i])
         return due
 
     def until(self, stamp_ns: int) -> list:
@@ -149,16 +145,19 @@ class _Reporter:
         self.next_ns = self.epoch_ns + round(self.k * self.period_ns)
 
 
-def _write_chunk(write, chunk: list, due: list) -> None:
-    start = 0
-    for position, records in due:
-        for topic, msg, ns in chunk[start:position]:
-            write(topic, serialize_message(msg), ns, ns)
-        for topic, data, ns in records:
+def _write_samples(write, block: EncodedBlock, samples: range, due: list) -> None:
+    """Write the messages of ``samples``, with the reports ``due`` before their sample."""
+    due = dict(due)
+    for i in samples:
+        for topic, data, ns in due.get(i, ()):
             write(topic, data, ns, ns)
-        start = position
-    for topic, msg, ns in chunk[start:]:
-        write(topic, serialize_message(msg), ns, ns)
+        for topic, data, ns in block.sample_records(i):
+            write(topic, data, ns, ns)
+
+
+def _write_records(write, records: list) -> None:
+    for topic, data, ns in records:
+        write(topic, data, ns, ns)
 
 
 def run_to_bag(scenario: Scenario, bag_dir: Path, epoch_ns: int, progress=None,
@@ -195,18 +194,21 @@ def run_to_bag(scenario: Scenario, bag_dir: Path, epoch_ns: int, progress=None,
         last_ns = None
         try:
             for block in simulator:
-                messages = factory.messages(block)
-                while chunk := list(itertools.islice(messages, CHUNK_MESSAGES)):
-                    _write_chunk(write, chunk, reporter.file(chunk))
-                    last_ns = chunk[-1][2]
+                encoded = factory.encode(block)
+                states, motions = factory.monitor_inputs(block)
+                for start in range(0, len(block), CHUNK_SAMPLES):
+                    chunk = range(start, min(start + CHUNK_SAMPLES, len(block)))
+                    _write_samples(write, encoded, chunk, reporter.file(encoded.stamps_ns, states, motions, chunk))
+                last_ns = encoded.stamps_ns[-1]
                 samples += len(block)
                 if progress is not None:
                     progress(len(block))
         except SimulationDiverged:
-            _write_chunk(write, [], [(0, reporter.through(last_ns))] if last_ns is not None else [])
+            if last_ns is not None:
+                _write_records(write, reporter.through(last_ns))
             raise  # the bag holds the run, and its reports, up to there
         if last_ns is not None:
-            _write_chunk(write, [], [(0, reporter.through(last_ns))])
+            _write_records(write, reporter.through(last_ns))
         count = writer.message_count
     return BatchResult(Path(bag_dir), count, samples, samples / scenario.publish_rate_hz,
                        time.perf_counter() - wall0)

@@ -1,27 +1,34 @@
-"""Sample blocks to ROS messages: the one place that builds messages.
+"""Sample blocks to ROS messages: the one place that maps samples to messages.
 
-The live node publishes these objects and the batch mode serialises the same
-objects, so both emit the same bytes for the same scenario and seed.
+The live node publishes the bytes made here and the batch mode writes them, so
+both emit the same bytes for the same scenario and seed. The sample messages are
+serialized a block at a time (:mod:`gyrocompass_sim.cdr`); the stability messages,
+one a report, by the encoders at the end of this module.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+import itertools
 import math
 import struct
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from gyrocompass_msgs.msg import GyroState, Heading, ShipMotion, StabilityReport
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Header, String
+from std_msgs.msg import Header
 
 from gyrocompass_sim import topics
+from gyrocompass_sim.cdr import ENCAPSULATION, BlockEncoder, leaf_fields, string_cdr
 from gyrocompass_sim.nmea import NmeaScheduler, heading_sentences
 from gyrocompass_sim.noise import VARIANCE_FLOOR_RAD2
 from gyrocompass_sim.scenario import Scenario
 from gyrocompass_sim.simulator import UNSTABLE, SampleBlock
-from gyrocompass_sim.stability_monitor import STATUS_NAME
+from gyrocompass_sim.stability_monitor import STATUS_NAME, MotionInput, StateInput
 from gyrocompass_sim.stability_report import MESSAGE_FIELDS
 
 if TYPE_CHECKING:
@@ -36,29 +43,74 @@ def stamp_ns(epoch_ns: int, sequence: int, rate_hz: float) -> int:
     return epoch_ns + round(sequence * 1e9 / rate_hz)
 
 
+def stamps_ns(epoch_ns: int, sequence: np.ndarray, rate_hz: float) -> np.ndarray:
+    """:func:`stamp_ns` of every sample, int64: numpy's rint rounds half to even, as round does."""
+    return epoch_ns + np.rint(sequence * 1e9 / rate_hz).astype(np.int64)
+
+
 def to_time(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def quaternion_enu(heading_rad: float, beta_rad: float, gamma_rad: float) -> tuple:
-    """Orientation (x, y, z, w) of the compass frame in ENU (REP-103).
+def quaternion_enu(heading_rad, beta_rad, gamma_rad) -> tuple:
+    """Orientation (x, y, z, w) of the compass frame in ENU (REP-103); floats or arrays of one shape.
 
     Yaw = pi/2 - heading (heading clockwise from north, yaw counter-clockwise from
     east); the indicated horizon is tilted by beta about the east axis and gamma
     about the north axis: q = q_east(beta) * q_north(gamma) * q_up(yaw).
     """
-    yaw = math.pi / 2.0 - heading_rad
-    cb, sb = math.cos(beta_rad / 2.0), math.sin(beta_rad / 2.0)
-    cg, sg = math.cos(gamma_rad / 2.0), math.sin(gamma_rad / 2.0)
-    cy, sy = math.cos(yaw / 2.0), math.sin(yaw / 2.0)
+    yaw = np.pi / 2.0 - np.asarray(heading_rad, dtype=float)
+    cb, sb = np.cos(np.asarray(beta_rad) / 2.0), np.sin(np.asarray(beta_rad) / 2.0)
+    cg, sg = np.cos(np.asarray(gamma_rad) / 2.0), np.sin(np.asarray(gamma_rad) / 2.0)
+    cy, sy = np.cos(yaw / 2.0), np.sin(yaw / 2.0)
     # q_east(beta) * q_north(gamma) = (sb cg, cb sg, sb sg, cb cg) as (x, y, z, w).
     x1, y1, z1, w1 = sb * cg, cb * sg, sb * sg, cb * cg
     # ... * q_up(yaw) = (0, 0, sy, cy)
     return (x1 * cy + y1 * sy, y1 * cy - x1 * sy, z1 * cy + w1 * sy, w1 * cy - z1 * sy)
 
 
+@dataclass(frozen=True)
+class EncodedBlock:
+    """The serialized messages of a block's n samples (CDR, padding zeroed), by topic.
+
+    ``nmea`` maps a sample's position in the block to the sentences due at it.
+    """
+
+    stamps_ns: list
+    heading: list
+    imu: list
+    state: list
+    motion: list
+    nmea: dict
+
+    def sample_records(self, i: int) -> list:
+        """[(topic, CDR bytes, stamp_ns)] of the sample at position ``i``, in publishing order."""
+        ns = self.stamps_ns[i]
+        records = [(topics.HEADING, self.heading[i], ns), (topics.IMU, self.imu[i], ns),
+                   (topics.STATE, self.state[i], ns), (topics.MOTION, self.motion[i], ns)]
+        for sentence in self.nmea.get(i, ()):
+            records.append((topics.NMEA, string_cdr(sentence), ns))
+        return records
+
+    def records(self):
+        """(topic, CDR bytes, stamp_ns) of every sample in publishing order: sample by sample, heading first."""
+        for i in range(len(self.stamps_ns)):
+            yield from self.sample_records(i)
+
+
+_HEADING = BlockEncoder(Heading)
+_IMU = BlockEncoder(Imu)
+_STATE = BlockEncoder(GyroState)
+_MOTION = BlockEncoder(ShipMotion)
+
+
 class MessageFactory:
-    """Builds the messages of every sample of a block, in publishing order."""
+    """Serializes the messages of every sample of a block: the one place that maps samples to messages.
+
+    The live node publishes these bytes and the batch mode writes them, so both emit
+    the same bytes for the same scenario and seed by construction. The stability
+    monitor is fed the same values (:meth:`monitor_inputs`).
+    """
 
     def __init__(self, scenario: Scenario, epoch_ns: int):
         self.scenario = scenario
@@ -67,105 +119,92 @@ class MessageFactory:
         self.frame_id = scenario.frame_id
         self._nmea = NmeaScheduler(scenario.nmea.rate_hz) if scenario.nmea.rate_hz > 0.0 else None
         self._talker_id = scenario.nmea.talker_id
+        model = scenario.model
+        # The nonlinear models have no dissipation of Koshlyakov's kind: NaN says so.
+        self._damping = ((scenario.gyro.damping.b1_per_s, scenario.gyro.damping.b2_per_s)
+                         if model == 'koshlyakov' else (math.nan, math.nan))
 
     def messages(self, block: SampleBlock):
-        """Yield (topic, message, stamp_ns) for every sample of ``block``, sample by sample."""
-        c = {name: getattr(block, name).tolist() for name in (
-            'sequence', 't_s', 'segment_time_s', 'latitude_rad', 'longitude_rad', 'true_heading_rad',
-            'speed_mps', 'v_north_mps', 'v_east_mps', 'rate_of_turn_rad_s', 'acceleration_mps2',
-            'speed_deviation_rad', 'eastward_speed_mps', 'omega_rad_s', 'alpha_rad', 'beta_rad', 'gamma_rad',
-            'alpha1_mps', 'delta1_mps', 'alpha_rate_rad_s', 'beta_rate_rad_s', 'p_alpha', 'p_beta',
-            'hamiltonian_j', 'indicated_heading_rad', 'heading_error_rad', 'published_heading_rad',
-            'indicated_rate_of_turn_rad_s', 'status')}
-        model = self.scenario.model
-        # The nonlinear models have no dissipation of Koshlyakov's kind: NaN says so.
-        b1, b2 = ((self.scenario.gyro.damping.b1_per_s, self.scenario.gyro.damping.b2_per_s)
-                  if model == 'koshlyakov' else (math.nan, math.nan))
-        nu = self.scenario.earth.schuler_frequency_rad_s
+        """Yield (topic, CDR bytes, stamp_ns) for every sample of ``block``, sample by sample."""
+        return self.encode(block).records()
+
+    def encode(self, block: SampleBlock) -> EncodedBlock:
+        """Every message of ``block``, serialized a topic at a time."""
+        n = len(block)
+        ns = stamps_ns(self.epoch_ns, block.sequence, self.rate_hz)
+        stamp = {'header.stamp.sec': ns // 1_000_000_000, 'header.stamp.nanosec': ns % 1_000_000_000}
+        own_frame = {'header.frame_id': self.frame_id}
         variance = block.heading_variance_rad2
-        segment_duration = self.scenario.route.planned[block.segment_index].segment.duration_s
-        for i, seq in enumerate(c['sequence']):
-            ns = stamp_ns(self.epoch_ns, seq, self.rate_hz)
-            stamp = to_time(ns)
-            heading = Heading()
-            heading.header.stamp = stamp
-            heading.header.frame_id = self.frame_id
-            heading.heading = c['published_heading_rad'][i]
-            heading.variance = variance
-            heading.rate_of_turn = c['indicated_rate_of_turn_rad_s'][i]
-            heading.status = c['status'][i]
-            yield topics.HEADING, heading, ns
+        heading = _HEADING.encode(n, {**stamp, 'heading': block.published_heading_rad, 'variance': variance,
+                                      'rate_of_turn': block.indicated_rate_of_turn_rad_s,
+                                      'status': block.status}, own_frame)
+        imu = _IMU.encode(n, {**stamp, **self._imu_columns(block, variance)}, own_frame)
+        state = _STATE.encode(n, {**stamp, **self._state_columns(block)}, {**own_frame, 'model': self.scenario.model})
+        motion = _MOTION.encode(n, {**stamp, **self._motion_columns(block)},
+                                {'header.frame_id': EARTH_FRAME, 'segment_kind': block.segment_kind})
+        stamps = ns.tolist()
+        return EncodedBlock(stamps, heading, imu, state, motion, self._sentences(block, stamps))
 
-            yield topics.IMU, self._imu(stamp, c, i, variance), ns
+    def monitor_inputs(self, block: SampleBlock) -> tuple:
+        """([StateInput], [MotionInput]) of every sample: what stability_node reads from the
+        messages of :meth:`encode`, taken from the same columns."""
+        n = len(block)
+        stamps = stamps_ns(self.epoch_ns, block.sequence, self.rate_hz).tolist()
+        return (_inputs(StateInput, n, {**self._state_columns(block), 'stamp_ns': stamps,
+                                        'frame_id': self.frame_id, 'model': self.scenario.model}),
+                _inputs(MotionInput, n, {**self._motion_columns(block), 'stamp_ns': stamps,
+                                         'segment_kind': block.segment_kind}))
 
-            state = GyroState()
-            state.header.stamp = stamp
-            state.header.frame_id = self.frame_id
-            state.sequence = seq
-            state.model = model
-            state.true_heading = c['true_heading_rad'][i]
-            state.indicated_heading = c['indicated_heading_rad'][i]
-            state.heading_error = c['heading_error_rad'][i]
-            state.speed_deviation = c['speed_deviation_rad'][i]
-            state.alpha = c['alpha_rad'][i]
-            state.beta = c['beta_rad'][i]
-            state.gamma = c['gamma_rad'][i]
-            state.alpha1 = c['alpha1_mps'][i]
-            state.delta1 = c['delta1_mps'][i]
-            state.eastward_speed = c['eastward_speed_mps'][i]
-            state.omega = c['omega_rad_s'][i]
-            state.schuler_frequency = nu
-            state.damping_b1 = b1
-            state.damping_b2 = b2
-            state.alpha_rate = c['alpha_rate_rad_s'][i]
-            state.beta_rate = c['beta_rate_rad_s'][i]
-            state.p_alpha = c['p_alpha'][i]
-            state.p_beta = c['p_beta'][i]
-            state.hamiltonian = c['hamiltonian_j'][i]
-            yield topics.STATE, state, ns
+    def _state_columns(self, block: SampleBlock) -> dict:
+        b1, b2 = self._damping
+        return {'sequence': block.sequence, 'true_heading': block.true_heading_rad,
+                'indicated_heading': block.indicated_heading_rad, 'heading_error': block.heading_error_rad,
+                'speed_deviation': block.speed_deviation_rad, 'alpha': block.alpha_rad, 'beta': block.beta_rad,
+                'gamma': block.gamma_rad, 'alpha1': block.alpha1_mps, 'delta1': block.delta1_mps,
+                'eastward_speed': block.eastward_speed_mps, 'omega': block.omega_rad_s,
+                'schuler_frequency': self.scenario.earth.schuler_frequency_rad_s, 'damping_b1': b1, 'damping_b2': b2,
+                'alpha_rate': block.alpha_rate_rad_s, 'beta_rate': block.beta_rate_rad_s, 'p_alpha': block.p_alpha,
+                'p_beta': block.p_beta, 'hamiltonian': block.hamiltonian_j}
 
-            ship = ShipMotion()
-            ship.header.stamp = stamp
-            ship.header.frame_id = EARTH_FRAME
-            ship.sequence = seq
-            ship.latitude = c['latitude_rad'][i]
-            ship.longitude = c['longitude_rad'][i]
-            ship.heading = c['true_heading_rad'][i]
-            ship.speed = c['speed_mps'][i]
-            ship.v_north = c['v_north_mps'][i]
-            ship.v_east = c['v_east_mps'][i]
-            ship.rate_of_turn = c['rate_of_turn_rad_s'][i]
-            ship.acceleration = c['acceleration_mps2'][i]
-            ship.segment_index = block.segment_index
-            ship.segment_kind = block.segment_kind
-            ship.segment_time = c['segment_time_s'][i]
-            ship.segment_duration = segment_duration
-            yield topics.MOTION, ship, ns
+    def _motion_columns(self, block: SampleBlock) -> dict:
+        return {'sequence': block.sequence, 'latitude': block.latitude_rad, 'longitude': block.longitude_rad,
+                'heading': block.true_heading_rad, 'speed': block.speed_mps, 'v_north': block.v_north_mps,
+                'v_east': block.v_east_mps, 'rate_of_turn': block.rate_of_turn_rad_s,
+                'acceleration': block.acceleration_mps2, 'segment_index': block.segment_index,
+                'segment_time': block.segment_time_s,
+                'segment_duration': self.scenario.route.planned[block.segment_index].segment.duration_s}
 
-            if self._nmea is not None and self._nmea.due(ns - self.epoch_ns):
-                for sentence in heading_sentences(c['published_heading_rad'][i],
-                                                  c['indicated_rate_of_turn_rad_s'][i], self._talker_id,
-                                                  valid=c['status'][i] != UNSTABLE):
-                    yield topics.NMEA, String(data=sentence), ns
+    @staticmethod
+    def _imu_columns(block: SampleBlock, variance: float) -> dict:
+        x, y, z, w = quaternion_enu(block.published_heading_rad, block.beta_rad, block.gamma_rad)
+        floor = VARIANCE_FLOOR_RAD2
+        return {'orientation.x': x, 'orientation.y': y, 'orientation.z': z, 'orientation.w': w,
+                # The tilts carry no noise: their variance is the simulation's own precision.
+                'orientation_covariance': (floor, 0.0, 0.0, 0.0, floor, 0.0, 0.0, 0.0, variance),
+                # The ship is level in this simulator: its angular velocity is the turn rate about
+                # the up axis (ENU z, counter-clockwise positive, so minus the rate of turn).
+                'angular_velocity.z': -block.indicated_rate_of_turn_rad_s,
+                'angular_velocity_covariance': (floor, 0.0, 0.0, 0.0, floor, 0.0, 0.0, 0.0, floor),
+                'linear_acceleration_covariance': (-1.0,) + (0.0,) * 8}  # not produced (REP-145)
 
-    def _imu(self, stamp: Time, c: dict, i: int, variance: float) -> Imu:
-        imu = Imu()
-        imu.header.stamp = stamp
-        imu.header.frame_id = self.frame_id
-        x, y, z, w = quaternion_enu(c['published_heading_rad'][i], c['beta_rad'][i], c['gamma_rad'][i])
-        imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = x, y, z, w
-        # The tilts carry no noise: their variance is the simulation's own precision.
-        imu.orientation_covariance[0] = VARIANCE_FLOOR_RAD2
-        imu.orientation_covariance[4] = VARIANCE_FLOOR_RAD2
-        imu.orientation_covariance[8] = variance
-        # The ship is level in this simulator: its angular velocity is the turn rate about
-        # the up axis (ENU z, counter-clockwise positive, so minus the rate of turn).
-        imu.angular_velocity.z = -c['indicated_rate_of_turn_rad_s'][i]
-        imu.angular_velocity_covariance[0] = VARIANCE_FLOOR_RAD2
-        imu.angular_velocity_covariance[4] = VARIANCE_FLOOR_RAD2
-        imu.angular_velocity_covariance[8] = VARIANCE_FLOOR_RAD2
-        imu.linear_acceleration_covariance[0] = -1.0  # not produced (REP-145)
-        return imu
+    def _sentences(self, block: SampleBlock, stamps: list) -> dict:
+        if self._nmea is None:
+            return {}
+        out = {}
+        heading, rate, status = (block.published_heading_rad.tolist(), block.indicated_rate_of_turn_rad_s.tolist(),
+                                 block.status.tolist())
+        for i, ns in enumerate(stamps):
+            if self._nmea.due(ns - self.epoch_ns):
+                out[i] = heading_sentences(heading[i], rate[i], self._talker_id, valid=status[i] != UNSTABLE)
+        return out
+
+
+def _inputs(cls, n: int, columns: dict) -> list:
+    """n ``cls`` tuples from columns (arrays of shape (n,), lists, or one value for all)."""
+    fields = [columns[name] for name in cls._fields]
+    fields = [c.tolist() if isinstance(c, np.ndarray) else c if isinstance(c, list) else itertools.repeat(c, n)
+              for c in fields]
+    return list(map(cls._make, zip(*fields)))
 
 
 def stability_report_message(report: stability_report.StabilityReport) -> StabilityReport:
@@ -194,16 +233,11 @@ def diagnostic_array(output: MonitorOutput, node_name: str, hardware_id: str) ->
 #
 # The batch mode writes a report and a diagnostic array every simulated second; through
 # rclpy objects and serialize_message they would cost it more than all four sample
-# messages of that second together. These encoders write the same CDR (XCDR1, little
-# endian, the layout of the message definitions, read from the generated classes) with
-# the alignment padding zeroed, which is the canonical form the bag checks compare
-# (rclpy leaves padding bytes uninitialised). tests/test_batch.py holds them to
-# deserialize_message and to serialize_message's canonical bytes.
+# messages of that second together. These encoders write the same CDR with the
+# alignment padding zeroed: the report by the block encoder (a block of one), the
+# diagnostic array, whose status is a sequence, by hand. tests/test_batch.py holds them
+# to deserialize_message and to serialize_message's canonical bytes.
 
-_ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR, little endian
-_PRIMITIVES = {'double': ('d', 8), 'float': ('f', 4), 'boolean': ('?', 1), 'octet': ('B', 1),
-               'uint8': ('B', 1), 'int8': ('b', 1), 'uint16': ('H', 2), 'int16': ('h', 2),
-               'uint32': ('I', 4), 'int32': ('i', 4), 'uint64': ('Q', 8), 'int64': ('q', 8)}
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 
@@ -221,75 +255,26 @@ def _put_header(buf: bytearray, ns: int, frame_id: str) -> None:
     _put_string(buf, frame_id)
 
 
-class _FlatLayout:
-    """The CDR writer of a message type whose fields (after ``header``) are strings,
-    primitives and fixed arrays of primitives: runs of fixed-size fields are packed by
-    one struct each, compiled per start offset modulo 8 (their padding depends on it)."""
-
-    def __init__(self, message_class: type):
-        self.parts = []  # ('string', name) or ('run', names, [(code, size, count)])
-        for name, kind in message_class.get_fields_and_field_types().items():
-            if name == 'header':
-                if self.parts:
-                    raise ValueError('header must come first')
-                continue
-            base, _, count = kind.partition('[')
-            if kind == 'string':
-                self.parts.append(('string', name))
-            elif base in _PRIMITIVES and (not count or count[:-1].isdigit()):
-                code, size = _PRIMITIVES[base]
-                n = int(count[:-1]) if count else 0
-                if not self.parts or self.parts[-1][0] != 'run':
-                    self.parts.append(('run', [], []))
-                self.parts[-1][1].append(name)
-                self.parts[-1][2].append((code, size, n))
-            else:
-                raise ValueError(f'{message_class.__name__}.{name}: {kind} is not a flat field')
-        self._structs = {}
-
-    def _struct(self, i: int, offset: int) -> struct.Struct:
-        key = (i, offset % 8)
-        st = self._structs.get(key)
-        if st is None:
-            fmt, off = '<', offset
-            for code, size, n in self.parts[i][2]:
-                pad = -off % size
-                fmt += 'x' * pad + code * max(n, 1)
-                off += pad + size * max(n, 1)
-            st = self._structs[key] = struct.Struct(fmt)
-        return st
-
-    def encode(self, stamp_ns: int, frame_id: str, obj) -> bytes:
-        buf = bytearray(_ENCAPSULATION)
-        _put_header(buf, stamp_ns, frame_id)
-        for i, part in enumerate(self.parts):
-            if part[0] == 'string':
-                _put_string(buf, getattr(obj, part[1]))
-                continue
-            values = []
-            for name, (_, _, n) in zip(part[1], part[2]):
-                value = getattr(obj, name)
-                if n:
-                    if len(value) != n:
-                        raise ValueError(f'{name} has {len(value)} values, not {n}')
-                    values.extend(value)
-                else:
-                    values.append(value)
-            buf += self._struct(i, len(buf) - 4).pack(*values)
-        return bytes(buf)
-
-
-_STABILITY_REPORT_LAYOUT = _FlatLayout(StabilityReport)
+_STABILITY_REPORT = BlockEncoder(StabilityReport)
+_REPORT_LEAVES = leaf_fields(StabilityReport)
+_REPORT_STRINGS = tuple(path for path, base, _ in _REPORT_LEAVES if base == 'string' and path != 'header.frame_id')
+_REPORT_VALUES = tuple(path for path, base, _ in _REPORT_LEAVES if base != 'string' and not path.startswith('header.'))
 
 
 def stability_report_cdr(report: stability_report.StabilityReport) -> bytes:
     """``serialize_message(stability_report_message(report))``, padding zeroed, at a fraction of the cost."""
-    return _STABILITY_REPORT_LAYOUT.encode(report.stamp_ns, report.frame_id, report)
+    sec, nanosec = divmod(report.stamp_ns, 1_000_000_000)
+    columns = {'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec}
+    for name in _REPORT_VALUES:
+        value = getattr(report, name)
+        columns[name] = value if not isinstance(value, tuple) else np.array(value)[np.newaxis]
+    strings = {'header.frame_id': report.frame_id, **{name: getattr(report, name) for name in _REPORT_STRINGS}}
+    return _STABILITY_REPORT.encode(1, columns, strings)[0]
 
 
 def diagnostic_array_cdr(output: MonitorOutput, node_name: str, hardware_id: str) -> bytes:
     """``serialize_message(diagnostic_array(output, node_name, hardware_id))``, padding zeroed."""
-    buf = bytearray(_ENCAPSULATION)
+    buf = bytearray(ENCAPSULATION)
     _put_header(buf, output.stamp_ns, '')
     buf += bytes(-(len(buf) - 4) % 4)
     buf += _U32.pack(1)                  # one DiagnosticStatus

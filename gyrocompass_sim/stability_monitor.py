@@ -2,11 +2,12 @@
 
 One logic for the three places that need it: ``stability_node`` (live, fed by its
 subscriptions, reporting on its timer), the batch mode (``gyrocompass run``, fed with
-the very message objects it writes into the bag) and ``gyrocompass check`` (fed with
-the recorded stream, to re-make the recorded reports). No rclpy here: the inputs are
-duck-typed, anything with the attributes of GyroState / ShipMotion (the message
-objects themselves), and the outputs are :class:`MonitorOutput` values that
-:mod:`gyrocompass_sim.messages` turns into ROS messages.
+the values of the very messages it writes into the bag) and ``gyrocompass check`` (fed
+with the recorded stream, to re-make the recorded reports). No rclpy here: the inputs
+are :class:`StateInput` and :class:`MotionInput`, the fields of GyroState and
+ShipMotion the monitor reads (``on_state``/``on_motion`` take the messages themselves,
+or anything with their attributes), and the outputs are :class:`MonitorOutput` values
+that :mod:`gyrocompass_sim.messages` turns into ROS messages.
 
 Per input it only files the sample: a running min/max of |Omega| over the segment
 and a bin average of the state for the signal estimates. A turn's Floquet analysis is
@@ -36,6 +37,7 @@ from collections import deque
 import dataclasses
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from gyrocompass_sim import params, topics
 from gyrocompass_sim import stability_report as sr
@@ -194,6 +196,50 @@ def stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+class StateInput(NamedTuple):
+    """What the monitor reads of a GyroState: its fields by name (SI units), the stamp in ns."""
+
+    sequence: int
+    stamp_ns: int
+    frame_id: str
+    model: str
+    omega: float
+    schuler_frequency: float
+    damping_b1: float
+    damping_b2: float
+    alpha1: float
+    delta1: float
+    heading_error: float
+    speed_deviation: float
+
+    @classmethod
+    def of(cls, msg) -> 'StateInput':
+        """From a GyroState (or anything with its attributes)."""
+        return cls(msg.sequence, stamp_ns(msg.header.stamp), msg.header.frame_id, msg.model, msg.omega,
+                   msg.schuler_frequency, msg.damping_b1, msg.damping_b2, msg.alpha1, msg.delta1, msg.heading_error,
+                   msg.speed_deviation)
+
+
+class MotionInput(NamedTuple):
+    """What the monitor reads of a ShipMotion: its fields by name (SI units), the stamp in ns."""
+
+    sequence: int
+    stamp_ns: int
+    segment_index: int
+    segment_kind: str
+    latitude: float
+    longitude: float
+    heading: float
+    speed: float
+    rate_of_turn: float
+
+    @classmethod
+    def of(cls, msg) -> 'MotionInput':
+        """From a ShipMotion (or anything with its attributes)."""
+        return cls(msg.sequence, stamp_ns(msg.header.stamp), msg.segment_index, msg.segment_kind, msg.latitude,
+                   msg.longitude, msg.heading, msg.speed, msg.rate_of_turn)
+
+
 def _kv(key: str, value) -> tuple:
     if isinstance(value, float):
         return key, f'{value:.6g}'
@@ -212,23 +258,28 @@ class StabilityMonitor:
         self.window = SignalWindow(config.estimate_bin_s, config.estimate_window_s)
         self.scenario = config.scenario
         self.nonlinear = {}
-        self.state = None            # the latest GyroState filed
-        self.pending = None          # a GyroState waiting for the ShipMotion of its sample
+        self.state = None            # the latest StateInput filed
+        self.pending = None          # a StateInput waiting for the ShipMotion of its sample
         self.motion_sequence = -1
         self.segment = None
-        self._last_input = None      # the latest input message, or the time it came (int, ns)
+        self._last_input_ns = None   # when the latest input came (its stamp, or the caller's clock), ns
         self.last_report = None
         self._report_key = None      # the inputs of last_report (see _report)
         self.received = 0
 
     # ---- input -------------------------------------------------------------------------
 
-    # Filing runs for every message, two a sample: each rclpy field read is a Python
-    # property call, so the input's stamp is read only when a report needs it.
-
     def on_state(self, msg, received_ns: int | None = None) -> None:
         """File a GyroState; ``received_ns``: when it came on the caller's clock (default its stamp)."""
-        self._last_input = msg if received_ns is None else received_ns
+        self.file_state(StateInput.of(msg), received_ns)
+
+    def on_motion(self, msg, received_ns: int | None = None) -> None:
+        """File a ShipMotion; ``received_ns`` as for :meth:`on_state`."""
+        self.file_motion(MotionInput.of(msg), received_ns)
+
+    def file_state(self, msg: StateInput, received_ns: int | None = None) -> None:
+        """:meth:`on_state` of a message's values."""
+        self._last_input_ns = msg.stamp_ns if received_ns is None else received_ns
         self.received += 1
         if self.pending is not None:
             self._file_state(self.pending)
@@ -238,9 +289,9 @@ class StabilityMonitor:
         else:
             self.pending = msg
 
-    def on_motion(self, msg, received_ns: int | None = None) -> None:
-        """File a ShipMotion; ``received_ns`` as for :meth:`on_state`."""
-        self._last_input = msg if received_ns is None else received_ns
+    def file_motion(self, msg: MotionInput, received_ns: int | None = None) -> None:
+        """:meth:`on_motion` of a message's values."""
+        self._last_input_ns = msg.stamp_ns if received_ns is None else received_ns
         self.received += 1
         sequence = msg.sequence
         if sequence < self.motion_sequence:  # a new run
@@ -257,10 +308,9 @@ class StabilityMonitor:
     @property
     def last_input_ns(self) -> int | None:
         """When the latest input came (on the caller's clock, or its stamp), ns; None before any."""
-        last = self._last_input
-        return last if last is None or isinstance(last, int) else stamp_ns(last.header.stamp)
+        return self._last_input_ns
 
-    def _new_segment(self, msg) -> None:
+    def _new_segment(self, msg: MotionInput) -> None:
         planned = None
         if msg.segment_kind == 'turn' and msg.rate_of_turn != 0.0:
             # Any point of the circle will do (see the module docstring).
@@ -270,12 +320,11 @@ class StabilityMonitor:
         self.segment = SegmentTracker(int(msg.segment_index), msg.segment_kind, planned)
         self.window.clear()
 
-    def _file_state(self, msg) -> None:
+    def _file_state(self, msg: StateInput) -> None:
         self.state = msg
         if self.segment is not None:
             self.segment.include(msg.omega)
-        stamp = msg.header.stamp
-        t_s = (stamp.sec * 1_000_000_000 + stamp.nanosec) * 1e-9
+        t_s = msg.stamp_ns * 1e-9
         alpha1, delta1 = msg.alpha1, msg.delta1
         if math.isfinite(alpha1) and math.isfinite(delta1):
             self.window.add(t_s, complex(alpha1, delta1))
@@ -324,21 +373,21 @@ class StabilityMonitor:
         # build_report is a pure function of these (the analyses are cached objects): a
         # moored ship's Omega does not change, and its reports differ only in the stamp.
         # The analyses are compared by identity (and held, so that no other object takes their id).
-        key = (s.model, seg.index, seg.kind, float(s.omega), nu, damping, rng, s.header.frame_id)
+        key = (s.model, seg.index, seg.kind, float(s.omega), nu, damping, rng, s.frame_id)
         analyses = (turn, seg.estimate, nonlinear)
-        stamp = stamp_ns(s.header.stamp)
+        stamp = s.stamp_ns
         if self._report_key is not None and key == self._report_key[0] and all(
                 a is b for a, b in zip(analyses, self._report_key[1])):
             return dataclasses.replace(self.last_report, stamp_ns=stamp)
         report = sr.build_report(model=s.model, segment_index=seg.index, segment_kind=seg.kind,
                                  omega_rad_s=float(s.omega), nu_rad_s=nu, damping=damping, omega_range=rng,
                                  turn=turn, measured=seg.estimate, nonlinear=nonlinear, stamp_ns=stamp,
-                                 frame_id=s.header.frame_id)
+                                 frame_id=s.frame_id)
         self._report_key = (key, analyses)
         return report
 
     def _update_estimate(self, seg: SegmentTracker, turn, nu: float, damping: Damping) -> None:
-        t_s = stamp_ns(self.state.header.stamp) * 1e-9
+        t_s = self.state.stamp_ns * 1e-9
         if seg.estimate_version == self.window.version or t_s - seg.estimate_t_s < self.estimate_every_s:
             return
         t, y = self.window.arrays()

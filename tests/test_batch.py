@@ -13,7 +13,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from gyrocompass_msgs.msg import StabilityReport  # noqa: E402
+from gyrocompass_msgs.msg import GyroState, ShipMotion, StabilityReport  # noqa: E402
 
 from gyrocompass_sim import messages, topics  # noqa: E402
 from gyrocompass_sim import stability_report as sr  # noqa: E402
@@ -208,17 +208,19 @@ def write_live_bag(bag_dir, scenario, drop):
             out.add_topic(name, topics.SIMULATION_TOPICS[name])
         out.add_topic(topics.STABILITY, 'gyrocompass_msgs/msg/StabilityReport')
         factory, next_ns = messages.MessageFactory(scenario, 0), 0
+        classes = {topics.STATE: GyroState, topics.MOTION: ShipMotion}
         for block in Simulator(scenario):
-            for topic, msg, ns in factory.messages(block):
-                if topic not in (topics.STATE, topics.MOTION):
+            for topic, data, ns in factory.messages(block):
+                if topic not in classes:
                     continue
+                msg = deserialize_message(data, classes[topic])
                 while next_ns < ns:  # the node's 1 Hz timer
                     report = node.report(next_ns).report
                     if report is not None:
                         out.write(topics.STABILITY, serialize_message(messages.stability_report_message(report)),
                                   next_ns + 2_000_000)
                     next_ns += S
-                out.write(topic, serialize_message(msg), ns + 1_000_000)
+                out.write(topic, data, ns + 1_000_000)
                 if not drop(topic, msg):
                     (node.on_state if topic == topics.STATE else node.on_motion)(msg)
 

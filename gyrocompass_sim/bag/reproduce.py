@@ -6,8 +6,8 @@ NMEA sentences carry none: in a batch bag they are logged at their sample's stam
 live recording each must be one the re-run makes, and the shortfall counts as lost. The
 simulation stamps its messages itself (epoch + k / rate), so even a bag recorded from a
 live graph compares exactly: the tolerance is zero on these topics. Bytes are compared
-as they are, then, where they differ, in canonical form (alignment padding zeroed, which
-Fast CDR leaves uninitialised and Fast DDS pads on the wire). A sample the recorder did
+as they are, then, where they differ, in canonical form (alignment padding zeroed, and
+the trailing bytes Fast DDS pads a payload with on the wire cut off). A sample the recorder did
 not receive is reported as lost. The stability node's reports are stamped by a live
 timer and are checked separately (check (c)).
 """
@@ -16,8 +16,6 @@ from __future__ import annotations
 
 from collections import Counter, deque
 import math
-
-from rclpy.serialization import serialize_message
 
 from gyrocompass_sim import topics
 from gyrocompass_sim.bag.check import EmbeddedDecoder
@@ -123,11 +121,11 @@ def reproduction_differences(bag: BagReader) -> list[str]:
         for block in simulator:
             if all(recorded.head(t) is None for t in recorded.queues) and not unstamped:
                 break
-            for topic, msg, ns in factory.messages(block):
+            for topic, expected, ns in factory.messages(block):
                 if topic not in decoders:
                     continue
                 if topic in unstamped:
-                    unstamped[topic][decoders[topic].canonical(serialize_message(msg))] += 1
+                    unstamped[topic][decoders[topic].canonical(expected)] += 1
                     continue
                 head = recorded.head(topic)
                 if head is None:
@@ -135,7 +133,6 @@ def reproduction_differences(bag: BagReader) -> list[str]:
                 decoder = decoders[topic]
                 head_ns = _stamp_ns(head, decoder)
                 data = head.data
-                expected = serialize_message(msg)
                 if head_ns is None:
                     if not batch:
                         unstamped[topic][decoder.canonical(expected)] += 1

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 
 from gyrocompass_sim import params, topics
+from gyrocompass_sim.cdr import string_of_cdr
 from gyrocompass_sim.messages import MessageFactory, to_time
 from gyrocompass_sim.nodes.qos import PACING_SAMPLES, topic_qos, use_fast_heartbeat
 from gyrocompass_sim.nodes.entry import run_node
@@ -97,7 +98,8 @@ class GyrocompassNode(Node):
         rtf = self.real_time_factor
         since_ack = 0
         for block in self.simulator:
-            for topic, msg, ns in self.factory.messages(block):
+            # Serialized messages: rclpy publishes the bytes as they are (what the batch mode writes).
+            for topic, data, ns in self.factory.messages(block):
                 if not self.context.ok():
                     return
                 if topic == topics.HEADING:  # the first message of a sample
@@ -116,14 +118,14 @@ class GyrocompassNode(Node):
                 try:
                     if topic == topics.HEADING and self.clock_pub is not None:
                         self.clock_pub.publish(Clock(clock=to_time(ns)))
-                    self.pubs[topic].publish(msg)
+                    self.pubs[topic].publish(data)
                 except RCLError:
                     if not self.context.ok():  # shut down by a signal between check and publish
                         return
                     raise
                 self.published[topic] += 1
                 if topic == topics.NMEA and self.udp is not None:
-                    self.udp.send(msg.data)
+                    self.udp.send(string_of_cdr(data))
         self._wait_for_subscribers()
 
     def _wait_for_matching(self, executor) -> None:

@@ -44,6 +44,10 @@ TURN_FILE = """gyrocompass_node:
 """
 
 
+SAMPLE_TOPICS = {'heading': '/gyrocompass/heading', 'imu': '/gyrocompass/imu', 'state': '/gyrocompass/state',
+                 'motion': '/ship/motion', 'nmea': '/gyrocompass/nmea'}
+
+
 @pytest.fixture(scope='module')
 def ros():
     rclpy.init()
@@ -62,11 +66,14 @@ def run(ros, tmp_path_factory):
     params.write_text(TURN_FILE)
     node = rclpy.create_node('test_listener')
     got = {name: [] for name in ('heading', 'imu', 'state', 'motion', 'nmea', 'clock')}
+    got['raw'] = {topic: [] for topic in SAMPLE_TOPICS.values()}  # the same messages, as received bytes
     qos = receiver_qos('reliable')
     for name, topic, msg_type in (('heading', '/gyrocompass/heading', Heading), ('imu', '/gyrocompass/imu', Imu),
                                   ('state', '/gyrocompass/state', GyroState), ('motion', '/ship/motion', ShipMotion),
                                   ('nmea', '/gyrocompass/nmea', String), ('clock', '/clock', Clock)):
         node.create_subscription(msg_type, topic, got[name].append, qos)
+        if name in SAMPLE_TOPICS:
+            node.create_subscription(msg_type, topic, got['raw'][topic].append, qos, raw=True)
     proc = subprocess.Popen([NODE, '--ros-args', '--params-file', str(params)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
@@ -78,7 +85,7 @@ def run(ros, tmp_path_factory):
     last, quiet_since = -1, time.monotonic()
     while time.monotonic() - quiet_since < 1.0:
         executor.spin_once(timeout_sec=0.05)
-        total = sum(len(v) for v in got.values())
+        total = sum(len(v) for v in got.values()) + sum(len(v) for v in got['raw'].values())
         if total != last:
             last, quiet_since = total, time.monotonic()
     executor.remove_node(node)
@@ -102,6 +109,24 @@ def test_every_sample_arrives_on_every_topic_with_exact_stamps(run):
     assert [m.sequence for m in got['state']] == list(range(n))
     assert [stamp_ns(type('H', (), {'stamp': c.clock})) for c in got['clock']] == expected
     assert all(m.header.frame_id == 'gyro_link' for m in got['heading'] + got['imu'] + got['state'])
+
+
+def test_the_node_publishes_the_batch_mode_s_bytes(run, tmp_path):
+    from gyrocompass_sim.bag.reader import BagReader
+    from gyrocompass_sim.batch import run_to_bag
+    from gyrocompass_sim.scenario import load_scenario
+
+    _, _, got = run
+    (tmp_path / 'turn.yaml').write_text(TURN_FILE)
+    run_to_bag(load_scenario(tmp_path / 'turn.yaml'), tmp_path / 'batch', 1_700_000_000_000_000_000)
+    with BagReader(tmp_path / 'batch') as bag:
+        for topic in SAMPLE_TOPICS.values():
+            written = [m.data for m in bag.messages([topic])]
+            received = got['raw'][topic]
+            assert len(received) == len(written) > 0, topic
+            # Fast DDS pads a payload to a multiple of 4 bytes on the wire, with zeros here.
+            padded = [w + bytes(-len(w) % 4) for w in written]
+            assert received == padded, topic
 
 
 def test_heading_is_in_radians_clockwise_from_north(run):
