@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import datetime
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -20,19 +19,14 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
+from gyrocompass_sim.processes import stop_process
+
 DEMO_OVERRIDES = ('real_time_factor:=0.0', 'publish_rate_hz:=2.0', 'wait_for_subscribers:=2')
 RUNS = Path('runs')
 
 
 def executable(name: str) -> str:
     return os.path.join(get_package_prefix('gyrocompass_sim'), 'lib', 'gyrocompass_sim', name)
-
-
-def stop(process: subprocess.Popen, timeout_s: float = 30.0) -> int:
-    """SIGINT, as Ctrl-C would; the nodes finish what they hold and exit 0."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-    return process.wait(timeout=timeout_s)
 
 
 def main() -> int:
@@ -54,9 +48,9 @@ def main() -> int:
     started = time.monotonic()
     node = subprocess.run(node_args)
     wall_s = time.monotonic() - started
-    status = listener.wait(timeout=120) if node.returncode == 0 else stop(listener)
-    stop(stability)
-    recorded = stop(recorder)
+    status = listener.wait(timeout=120) if node.returncode == 0 else stop_process(listener)
+    stop_process(stability)
+    recorded = stop_process(recorder)
     print(f'demo: gyrocompass_node exited {node.returncode} after {wall_s:.1f} s; recorder_node exited {recorded}',
           flush=True)
     if node.returncode or recorded:

@@ -12,7 +12,8 @@ CORE = sorted(p for p in (PACKAGE / 'physics').glob('*.py'))
 # Below the adapters: the modules the batch mode and the CLI build on without a graph.
 ROS_FREE = CORE + [PACKAGE / name for name in ('params.py', 'scenario.py', 'simulator.py', 'noise.py', 'nmea.py',
                                               'report.py', 'plot.py', 'stability_report.py',
-                                              'stability_monitor.py', 'bag/recheck_stability.py')]
+                                              'stability_monitor.py', 'bag/recheck_stability.py', 'cdr.py',
+                                              'processes.py')]
 
 
 def imported_modules(path: Path):

@@ -23,6 +23,8 @@ import time
 
 import pytest
 
+from gyrocompass_sim.processes import stop_process
+
 REPO = Path(__file__).resolve().parents[2]
 LIB = REPO / 'install/gyrocompass_sim/lib/gyrocompass_sim'
 RATE_HZ = 50.0
@@ -34,17 +36,6 @@ SCHEDULING_S = 0.25
 MAIN_TOPICS = ('/gyrocompass/heading', '/gyrocompass/imu', '/gyrocompass/state', '/ship/motion')
 
 pytestmark = pytest.mark.skipif(not (LIB / 'recorder_node').exists(), reason='the colcon workspace is not built')
-
-
-def stop(proc, sig=signal.SIGINT, timeout_s=20.0):
-    if proc.poll() is None:
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
 
 
 def gyrocompass(*argv, timeout_s=120):
@@ -97,9 +88,9 @@ def killed_recording(tmp_path):
         recorder.send_signal(signal.SIGKILL)
         recorder.wait(timeout=10)
     finally:
-        stop(recorder, signal.SIGKILL)
+        stop_process(recorder, signal.SIGKILL)
         recorder.stderr.close()
-        stop(node)
+        stop_process(node)
     return bag, killed_at_ns
 
 

@@ -21,6 +21,8 @@ import time
 
 import pytest
 
+from gyrocompass_sim.processes import stop_process
+
 rclpy = pytest.importorskip('rclpy')
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -87,17 +89,6 @@ def start_stability():
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
-def stop(proc, sig=signal.SIGINT, timeout_s=20.0):
-    if proc.poll() is None:
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
-
-
 @pytest.fixture
 def graph():
     listener = Listener()
@@ -110,9 +101,9 @@ def graph():
         yield listener, stability
     finally:
         for proc in stability:
-            stop(proc, signal.SIGKILL)
+            stop_process(proc, signal.SIGKILL)
             proc.stderr.close()
-        stop(node)
+        stop_process(node)
         listener.close()
 
 
@@ -122,7 +113,7 @@ def test_stability_node_recovers_within_one_report_period(graph):
         f'{len(listener.reports)} reports, {len(listener.states)} states in 60 s'
     verdict_before = listener.reports[-1][1].stable
 
-    assert stop(stability[0]) == 0, stability[0].stderr.read()
+    assert stop_process(stability[0]) == 0, stability[0].stderr.read()
     stopped_at = time.monotonic()
     listener.spin_for(DOWN_S)
     # Nothing from it once it has gone (a report in flight at the stop may still land).
