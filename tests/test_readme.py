@@ -3,8 +3,13 @@
 import re
 from pathlib import Path
 
+import pytest
+
 from gyrocompass_sim import topics
 from gyrocompass_sim.params import PARAMETERS
+
+rclpy = pytest.importorskip('rclpy')
+from gyrocompass_sim.nodes import recorder_node, stability_node  # noqa: E402
 
 README = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
 
@@ -14,11 +19,29 @@ def test_first_two_commands_are_make_demo_and_make_test():
     assert commands[:2] == ['make demo', 'make test']
 
 
-def test_every_parameter_is_in_the_table_with_its_default():
-    for spec in PARAMETERS:
-        row = next((line for line in README.splitlines() if line.startswith(f'| `{spec.name}` |')), None)
+def table_rows(heading: str) -> list:
+    """The rows of the first table after the line that starts with ``heading``."""
+    lines = README.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(heading))
+    first = next(i for i in range(start, len(lines)) if lines[i].startswith('| '))
+    end = next((i for i in range(first, len(lines)) if not lines[i].startswith('|')), len(lines))
+    return lines[first:end]
+
+
+@pytest.mark.parametrize('heading, table', [('## Parameters', PARAMETERS),
+                                            ('**`stability_node`**', stability_node.PARAMETERS),
+                                            ('**`recorder_node`**', recorder_node.PARAMETERS)],
+                         ids=['gyrocompass_node', 'stability_node', 'recorder_node'])
+def test_every_parameter_is_in_its_node_s_table_with_its_type_and_default(heading, table):
+    rows = table_rows(heading)
+    assert len(rows) == 2 + len(table)  # the header, the rule, a row each: none left over
+    for spec in table:
+        row = next((line for line in rows if line.startswith(f'| `{spec.name}` |')), None)
         assert row is not None, spec.name
-        assert spec.kind in row
+        cells = [c.strip() for c in row.split(' | ')]
+        default = repr(spec.default) if not isinstance(spec.default, list) else \
+            '[' + ', '.join(repr(x) for x in spec.default) + ']'
+        assert cells[1:3] == [spec.kind, default], spec.name
 
 
 def test_every_topic_is_in_the_table():

@@ -27,6 +27,7 @@ Example::
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import datetime
 import functools
 import signal
@@ -36,8 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType)
+from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -46,7 +46,8 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.signals import SignalHandlerOptions
 
 from gyrocompass_sim import topics as topic_names
-from gyrocompass_sim.nodes.ros_parameters import init_ros
+from gyrocompass_sim import params
+from gyrocompass_sim.nodes.ros_parameters import ROS_OWN_PARAMETERS, declare_and_read, init_ros
 from gyrocompass_sim.params import ConfigError
 from gyrocompass_sim.bag import qos as qos_mod
 from gyrocompass_sim.bag.errors import BagError
@@ -61,8 +62,6 @@ DEFAULT_PREFIXES = ('/gyrocompass/',)
 QOS_CHOICES = ('reliable', 'sensor_data')
 # Deep enough that a burst from an unpaced publisher waits in the queue rather than being lost.
 SUBSCRIPTION_DEPTH = 1000
-# Parameters every rclpy node has: not part of the simulation's configuration.
-ROS_OWN_PARAMETERS = frozenset(('use_sim_time', 'start_type_description_service'))
 _MAX_SPLIT_BYTES = 2**62
 # How long a stop signal may wait for the executor to return to Python.
 _SIGNAL_LATENCY_S = 0.1
@@ -73,8 +72,48 @@ _DRAIN_QUIET_S = 0.2
 _DRAIN_MAX_S = 20.0
 
 
-class ParameterError(ValueError):
-    """A parameter value the node cannot run with (one line)."""
+_P = params.ParamSpec
+PARAMETERS = (
+    _P('topics', params.STRING_ARRAY, list(DEFAULT_TOPICS), '', 'topics to record (absolute names); each is '
+       'subscribed once a publisher of it appears'),
+    _P('discover_prefixes', params.STRING_ARRAY, list(DEFAULT_PREFIXES), '', 'also record every topic whose name '
+       "starts with one of these (an empty string disables an entry; [''] disables all)"),
+    _P('output', params.STRING, '', '', 'bag directory to create; must not exist or be empty; '
+       "'' = rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory"),
+    _P('split.max_bytes', params.INTEGER, 0, 'bytes', 'start a new file once the current one holds this many '
+       'bytes; 0 = never', min_value=0, max_value=_MAX_SPLIT_BYTES),
+    _P('split.max_duration_s', params.DOUBLE, 0.0, 's', 'start a new file once the current one spans this much '
+       'log time; 0 = never', min_value=0.0, max_value=1e9),
+    _P('flush_interval_s', params.DOUBLE, 1.0, 's', 'end the chunk in progress at least this often: a killed '
+       'recorder loses at most this much', min_value=0.01, max_value=1.0),
+    _P('discovery_period_s', params.DOUBLE, 0.1, 's', 'how often the graph is polled for new topics and '
+       'publishers', min_value=0.05, max_value=10.0),
+    _P('qos', params.STRING, 'reliable', '', "requested reliability: 'reliable' (best effort only for topics "
+       "whose publishers are not all reliable) or 'sensor_data' (always best effort)", choices=QOS_CHOICES),
+    _P('config_node', params.STRING, '/gyrocompass_node', '', "node whose parameters are stored in the bag as "
+       "the simulation's configuration; '' = none"),
+)
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """The recorder's parameters, checked (see PARAMETERS for their meaning and units)."""
+
+    topics: tuple
+    discover_prefixes: tuple
+    output: str
+    split_max_bytes: int
+    split_max_duration_s: float
+    flush_interval_s: float
+    discovery_period_s: float
+    qos: str
+    config_node: str
+
+    @classmethod
+    def from_values(cls, values: dict) -> 'RecorderConfig':
+        """From parameter values by name; raises params.ParameterError (one line)."""
+        checked = {spec.name.replace('.', '_'): spec.check(values[spec.name]) for spec in PARAMETERS}
+        return cls(**checked)
 
 
 def _default_output() -> str:
@@ -87,54 +126,16 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self.declare_parameter('topics', list(DEFAULT_TOPICS), ParameterDescriptor(
-            description='Topics to record (absolute names); each is subscribed once a '
-                        'publisher of it appears.'))
-        self.declare_parameter('discover_prefixes', list(DEFAULT_PREFIXES), ParameterDescriptor(
-            description='Also record every topic whose name starts with one of these '
-                        "prefixes (an empty string disables an entry; [''] disables all)."))
-        self.declare_parameter('output', '', ParameterDescriptor(
-            description='Bag directory to create; must not exist or be empty. Default: '
-                        'rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory.'))
-        self.declare_parameter('split.max_bytes', 0, ParameterDescriptor(
-            description='Start a new file once the current one holds this many bytes '
-                        '(0: never) [bytes].',
-            integer_range=[IntegerRange(from_value=0, to_value=_MAX_SPLIT_BYTES, step=1)]))
-        self.declare_parameter('split.max_duration_s', 0.0, ParameterDescriptor(
-            description='Start a new file once the current one spans this much log time '
-                        '(0: never) [s].',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]))
-        self.declare_parameter('flush_interval_s', 1.0, ParameterDescriptor(
-            description='End the chunk in progress at least this often; a killed recorder '
-                        'loses at most this much [s].',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0, step=0.0)]))
-        self.declare_parameter('discovery_period_s', 0.1, ParameterDescriptor(
-            description='How often the graph is polled for new topics and publishers [s].',
-            floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)]))
-        self.declare_parameter('qos', 'reliable', ParameterDescriptor(
-            description="Requested reliability: 'reliable' (best effort only for topics whose "
-                        "publishers are not all reliable) or 'sensor_data' (always best "
-                        'effort).',
-            additional_constraints="one of 'reliable', 'sensor_data'"))
-        self.declare_parameter('config_node', '/gyrocompass_node', ParameterDescriptor(
-            description="Node whose parameters are stored in the bag as the simulation's "
-                        "configuration ('' for none)."))
-
-        def value(name: str) -> Any:
-            return self.get_parameter(name).value
-
-        self._wanted = {self._absolute(t) for t in value('topics') if t}
-        self._prefixes = tuple(p for p in value('discover_prefixes') if p)
-        qos_name = value('qos')
-        if qos_name not in QOS_CHOICES:
-            raise ParameterError(f'parameter qos is {qos_name!r}, not one of {QOS_CHOICES}')
-        self._prefer_reliable = qos_name == 'reliable'
-        output = Path(value('output') or _default_output())
-        self._config_node = value('config_node').rstrip('/')
+        config = RecorderConfig.from_values(declare_and_read(self, PARAMETERS))
+        self._wanted = {self._absolute(t) for t in config.topics if t}
+        self._prefixes = tuple(p for p in config.discover_prefixes if p)
+        self._prefer_reliable = config.qos == 'reliable'
+        output = Path(config.output or _default_output())
+        self._config_node = config.config_node.rstrip('/')
         self.writer = BagWriter(
-            output, split_max_bytes=int(value('split.max_bytes')),
-            split_max_duration_ns=nanoseconds(value('split.max_duration_s')),
-            flush_interval_ns=nanoseconds(value('flush_interval_s')))
+            output, split_max_bytes=config.split_max_bytes,
+            split_max_duration_ns=nanoseconds(config.split_max_duration_s),
+            flush_interval_ns=nanoseconds(config.flush_interval_s))
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._config_state = 'waiting' if self._config_node else 'none'
@@ -144,7 +145,7 @@ class RecorderNode(Node):
         # On the steady clock: with use_sim_time the node's clock stands still until /clock
         # comes, and topics must be found before that.
         self._poll_timer = self.create_timer(
-            min(value('discovery_period_s'), value('flush_interval_s') / 2), self._on_timer,
+            min(config.discovery_period_s, config.flush_interval_s / 2), self._on_timer,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {output} (topics {sorted(self._wanted)}, '
                                f'prefixes {list(self._prefixes)})')
@@ -296,7 +297,7 @@ def main(args: list[str] | None = None) -> int:
                 quiet_since, count = time.monotonic(), node.writer.message_count
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (BagError, ParameterError, OSError) as err:
+    except (BagError, ConfigError, OSError) as err:
         print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
         status = 2
     except Exception as err:  # noqa: BLE001 - rclpy's parameter exceptions among others

@@ -193,8 +193,11 @@ def test_log_time_is_simulation_time_with_use_sim_time(simulation, tmp_path):
 
 
 @pytest.mark.parametrize('parameter, message', [
-    ('qos:=sometimes', "parameter qos is 'sometimes', not one of ('reliable', 'sensor_data')"),
-    ('flush_interval_s:=5.0', 'flush_interval_s'),
+    ('qos:=sometimes', "parameter qos = 'sometimes': must be one of 'reliable', 'sensor_data'"),
+    ('flush_interval_s:=5.0', 'parameter flush_interval_s = 5.0: must be a finite number in [0.01, 1] s'),
+    ('split.max_bytes:=-1', 'parameter split.max_bytes = -1'),
+    ('topics:=7', 'parameter topics = 7: must be a list of strings'),
+    ('flush_interval:=0.5', 'parameter flush_interval = 0.5: unknown parameter'),
     ('config_node:=', "Couldn't parse parameter override rule"),
 ])
 def test_a_bad_parameter_is_one_line_and_exit_2(tmp_path, parameter, message):
