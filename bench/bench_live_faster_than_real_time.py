@@ -30,6 +30,8 @@ import sys
 import tempfile
 import time
 
+from gyrocompass_sim.processes import stop_process
+
 RATE_HZ = 10.0
 SIMULATED_S = float(os.environ.get('BENCH_FTRT_SIMULATED_S', '7200'))
 BASELINE_S = min(SIMULATED_S, 1800.0)
@@ -103,11 +105,11 @@ def _measure(argv: list, tmp: Path, tag: str, simulated_s: float) -> dict:
         try:
             status = publisher.wait(timeout=simulated_s / 20.0 + 120.0)
         finally:
-            common.stop(publisher)
+            stop_process(publisher)
         publisher_wall_s = time.monotonic() - t0
         receiver.wait(timeout=60.0)
     finally:
-        common.stop(receiver)
+        stop_process(receiver)
     if status != 0:
         raise RuntimeError(f'{tag}: exit status {status}: {(tmp / f"{tag}.publisher.log").read_text()[-500:]}')
     data = json.loads(out.read_text())

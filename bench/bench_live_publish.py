@@ -28,6 +28,8 @@ import sys
 import tempfile
 import time
 
+from gyrocompass_sim.processes import stop_process
+
 RATES_HZ = (10.0, 100.0, 1000.0)
 DURATION_S = float(os.environ.get('BENCH_LIVE_PUBLISH_S', '10'))
 
@@ -107,10 +109,10 @@ def _measure(publisher_argv: list, tmp: Path, tag: str, rate_hz: float, topics: 
         try:
             status = publisher.wait(timeout=DURATION_S + 90.0)
         finally:
-            common.stop(publisher)
+            stop_process(publisher)
         receiver.wait(timeout=60.0)
     finally:
-        common.stop(receiver)
+        stop_process(receiver)
     if status != 0:
         raise RuntimeError(f'{tag}: the publisher exited {status}: {(tmp / f"{tag}.publisher.log").read_text()[-500:]}')
     data = json.loads(out.read_text())

@@ -30,6 +30,8 @@ import statistics
 import tempfile
 import time
 
+from gyrocompass_sim.processes import stop_process
+
 RATE_HZ = 1000.0
 RTF1_S = float(os.environ.get('BENCH_STABILITY_RTF1_S', '30'))
 RTF0_SIMULATED_S = float(os.environ.get('BENCH_STABILITY_RTF0_S', '60'))
@@ -55,13 +57,13 @@ def _run(tmp: Path, tag: str, node_params: dict, stability_params: dict, timeout
         try:
             status = node.wait(timeout=timeout_s)
         finally:
-            common.stop(node)
+            stop_process(node)
         time.sleep(1.5)  # a last report or so after the end of the run
-        common.stop(stability)
+        stop_process(stability)
         receiver.wait(timeout=60.0)
     finally:
-        common.stop(stability)
-        common.stop(receiver)
+        stop_process(stability)
+        stop_process(receiver)
     if status != 0:
         raise RuntimeError(f'{tag}: gyrocompass_node exited {status}: {(tmp / f"{tag}.node.log").read_text()[-500:]}')
     data = json.loads(out.read_text())

@@ -23,6 +23,7 @@ import time
 
 REPO = Path(__file__).resolve().parents[1]
 REPEATS = 3
+GOAL = 1.7
 
 SWEEP = """\
 base: {base}
@@ -85,8 +86,10 @@ def run() -> dict:
     return {'sweep_scaling': {
         'value': round(two, 2), 'unit': 'points/s',
         'ratio': round(two / one, 3),
-        'ratio_meaning': 'speed-up of 2 local workers over 1 on the same sweep (goal >= 1.7 on 2 cores)',
+        'ratio_meaning': f'speed-up of 2 local workers over 1 on the same sweep (goal >= {GOAL} on 2 cores)',
         'baseline': round(one, 2),
+        'baseline_meaning': 'points/s with 1 local worker',
+        'goal_met': two / one >= GOAL,
         'points': n,
         'points_per_s_in_process_no_engine': round(inline, 2),
         'work_per_point_ms': round(1e3 / inline, 2),

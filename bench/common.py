@@ -14,7 +14,6 @@ executor here.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 from pathlib import Path
@@ -90,19 +89,6 @@ def start(argv: list, env: dict | None = None, log: Path | None = None, **kw) ->
     finally:
         if log is not None:
             out.close()
-
-
-def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 20.0) -> int:
-    """Signal ``proc`` (and only it), wait for it; SIGKILL if it does not end in time."""
-    if proc.poll() is None:
-        with contextlib.suppress(ProcessLookupError):
-            proc.send_signal(sig)
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
 
 
 def rss_bytes(pid: int) -> int | None:

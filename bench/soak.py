@@ -46,6 +46,8 @@ import sys
 import tempfile
 import time
 
+from gyrocompass_sim.processes import stop_process
+
 SOAK_HOURS = float(os.environ.get('SOAK_HOURS', '24'))
 SOAK_RATE_HZ = float(os.environ.get('SOAK_RATE_HZ', '5'))
 RSS_PERIOD_S = 2.0
@@ -115,8 +117,8 @@ def run(hours: float = SOAK_HOURS, rate_hz: float = SOAK_RATE_HZ) -> dict:
             # the time to take and write what it acknowledged, then stop it (it finishes the bag).
             time.sleep(3.0)
             rss.sample()
-        recorder_status = common.stop(procs['recorder_node'], signal.SIGINT, timeout_s=120.0)
-        stability_status = common.stop(procs['stability_node'], signal.SIGINT)
+        recorder_status = stop_process(procs['recorder_node'], signal.SIGINT, timeout_s=120.0)
+        stability_status = stop_process(procs['stability_node'], signal.SIGINT)
         if status != 0:
             raise RuntimeError(f'gyrocompass_node exited {status}: {(tmp / "node.log").read_text()[-800:]}')
         if recorder_status != 0:
@@ -125,7 +127,7 @@ def run(hours: float = SOAK_HOURS, rate_hz: float = SOAK_RATE_HZ) -> dict:
         bag_mib = sum(p.stat().st_size for p in bag.iterdir()) / 2**20
     finally:
         for p in procs.values():
-            common.stop(p, signal.SIGKILL)
+            stop_process(p, signal.SIGKILL)
     growth = {name: common.rss_growth(samples, WARMUP_FRACTION, MIN_WARMUP_S) for name, samples in rss.samples.items()}
     worst = max(growth, key=lambda n: growth[n]['rss_growth'] if growth[n]['rss_growth'] is not None else -1)
     rss_growth = growth[worst]['rss_growth']
