@@ -27,6 +27,7 @@ from gyrocompass_sim.bag.errors import (CorruptChunkError, MissingSchemaError, N
 
 MAGIC = b'\x89MCAP0\r\n'
 FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, offset start, crc
+DATA_END_RECORD_SIZE = 1 + 8 + 4  # opcode, length, data section crc
 PROFILE = 'ros2'
 SCHEMA_ENCODING = 'ros2msg'
 MESSAGE_ENCODING = 'cdr'
@@ -164,6 +165,28 @@ class McapFile:
                 raise CorruptChunkError(f'{self.path}: a chunk index points outside the data '
                                         f'section (offset {index.chunk_start_offset})')
         return summary
+
+    def check_data_crc(self) -> None:
+        """Raise CorruptChunkError unless the data section (every byte from the leading magic
+        to the DataEnd record: chunk headers, message indexes and all) matches the CRC in
+        DataEnd. A CRC of 0 means the writer computed none (rosbag2's default): nothing to check."""
+        data_end = self.footer.summary_start - DATA_END_RECORD_SIZE
+        self._stream.seek(data_end)
+        raw = self._stream.read(DATA_END_RECORD_SIZE)
+        if raw[0] != Opcode.DATA_END or struct.unpack_from('<Q', raw, 1)[0] != 4:
+            raise CorruptChunkError(f'{self.path}: no DataEnd record before the summary section')
+        (expected,) = struct.unpack_from('<I', raw, 9)
+        if not expected:
+            return
+        self._stream.seek(0)
+        crc, left = 0, data_end
+        while left:
+            block = self._stream.read(min(left, 1 << 22))
+            if not block:
+                raise TruncatedBagError(f'{self.path} is shorter than its footer says')
+            crc, left = zlib.crc32(block, crc), left - len(block)
+        if crc != expected:
+            raise CorruptChunkError(f'{self.path} is corrupt: its data section fails its CRC')
 
     def check_ros(self) -> None:
         """Raise unless this is a ROS 2 bag whose every channel has its schema."""

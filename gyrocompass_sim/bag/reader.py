@@ -140,6 +140,11 @@ class BagReader:
         record = self.records.get(CONFIG_RECORD_NAME)
         return decode_config(record) if record is not None else None
 
+    def check_data_crcs(self) -> None:
+        """Read every file through once against its data-section CRC; CorruptChunkError if one fails."""
+        for file in self.files:
+            file.check_data_crc()
+
     def check_topics(self, topics: Iterable[str] | None) -> set[str] | None:
         """The set of asked topics, after checking that the bag holds each."""
         if topics is None:

@@ -105,7 +105,8 @@ class _File:
         self.path = path
         self.stream = open(path, 'xb')  # noqa: SIM115 - closed in close()
         # Chunks are ended by BagWriter, never by the mcap writer's own size rule.
-        self.mcap = Writer(self.stream, chunk_size=_NEVER, compression=compression)
+        # The data-section CRC covers what the chunk CRCs do not (chunk headers, message indexes).
+        self.mcap = Writer(self.stream, chunk_size=_NEVER, compression=compression, enable_data_crcs=True)
         self.mcap.start(profile=PROFILE, library=LIBRARY)
         self.chunk_size = chunk_size
         self.schema_ids: dict[str, int] = {}

@@ -97,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
             path = report.output
         checks = load_checks(args.only)
         with BagReader(path) as bag:
+            bag.check_data_crcs()  # a damaged file is refused (exit 2) before any check compares it
             differences = run_checks(bag, checks)
     except (BagError, OSError) as error:
         print(f'{_PROG}: error: {error}', file=sys.stderr)

@@ -12,8 +12,9 @@ replayed topic has a matched subscriber (so that nothing is published into the v
 discovery is still under way).
 
 Exit status: 0 at the end of the bag or when stopped by SIGINT/SIGTERM; 2 on bad input (one
-line on stderr): a file that is not a readable ROS 2 bag, a topic the bag does not hold, a type
-that is not installed.
+line on stderr): a file that is not a readable ROS 2 bag (damaged bytes anywhere in a file whose
+writer stored a data-section CRC, as this package's writer does, included), a topic the bag
+does not hold, a type that is not installed.
 """
 
 from __future__ import annotations
@@ -180,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
     with bag:
         try:
             topics = bag.check_topics(args.topics)
+            bag.check_data_crcs()  # a damaged bag is refused before anything is published
             duration_s = bag.metadata.duration_ns * 1e-9
             if args.start_offset > duration_s:
                 raise BagError(f'--start-offset {args.start_offset:g} s is past the end of the '

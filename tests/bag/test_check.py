@@ -117,3 +117,34 @@ def test_canonical_form_ignores_padding_and_only_padding():
     changed[model_end + 1] ^= 1  # the first byte of true_heading
     assert decoder.canonical(bytes(changed)) != decoder.canonical(bytes(data))
     assert consumed == len(data)
+
+
+def test_a_file_without_a_data_crc_is_not_refused_for_it(tmp_path):
+    """rosbag2 writes its DataEnd CRC as 0 ("not computed"): nothing to verify, no refusal."""
+    from mcap.writer import Writer
+
+    from gyrocompass_sim.bag.mcapfile import McapFile
+
+    path = tmp_path / 'no_crc.mcap'
+    with open(path, 'wb') as stream:
+        writer = Writer(stream, enable_data_crcs=False)
+        writer.start(profile='ros2', library='rosbag2 stand-in')
+        schema = writer.register_schema('std_msgs/msg/String', 'ros2msg', b'string data')
+        channel = writer.register_channel('/chatter', 'cdr', schema)
+        writer.add_message(channel, 1, b'\x00\x01\x00\x00\x01\x00\x00\x00\x00', 1)
+        writer.finish()
+    with McapFile(path) as file:
+        file.check_data_crc()
+
+
+def test_the_writer_stores_a_data_crc_that_the_mcap_library_verifies(sound_bag):
+    from mcap.stream_reader import StreamReader
+
+    from gyrocompass_sim.bag.mcapfile import McapFile
+
+    for path in sorted(sound_bag.glob('*.mcap')):
+        with McapFile(path) as file:
+            file.check_data_crc()
+        with open(path, 'rb') as stream:
+            ends = [r for r in StreamReader(stream, validate_crcs=True).records if type(r).__name__ == 'DataEnd']
+        assert len(ends) == 1 and ends[0].data_section_crc != 0

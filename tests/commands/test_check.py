@@ -86,6 +86,20 @@ def _corrupt_chunk(bag: Path, tmp_path: Path) -> Path:
     return copy
 
 
+def _damaged_message_index(bag: Path, tmp_path: Path) -> Path:
+    """One byte of the first message index record changed: no chunk CRC covers it, the data CRC does."""
+    copy = tmp_path / 'index'
+    shutil.copytree(bag, copy)
+    path = copy / 'sound_0.mcap'
+    data = bytearray(path.read_bytes())
+    pos = 8  # after the magic: records of (opcode, uint64 length, body)
+    while data[pos] != 0x07:
+        pos += 9 + int.from_bytes(data[pos + 1:pos + 9], 'little')
+    data[pos + 9 + 8] ^= 0x01  # in its records' length
+    path.write_bytes(bytes(data))
+    return copy
+
+
 def _non_ros(bag: Path, tmp_path: Path) -> Path:
     path = tmp_path / 'json.mcap'
     with open(path, 'wb') as stream:
@@ -125,6 +139,7 @@ def _missing_schema(bag: Path, tmp_path: Path) -> Path:
 BAD_INPUTS = {
     'truncated': (_truncated, 'is truncated'),
     'corrupt chunk': (_corrupt_chunk, 'is corrupt'),
+    'damaged message index': (_damaged_message_index, 'is corrupt: its data section fails its CRC'),
     'non-ROS MCAP': (_non_ros, 'is not a ROS 2 bag'),
     'not MCAP': (_not_mcap, 'is not an MCAP file'),
     'no metadata.yaml': (_no_metadata, 'has no metadata.yaml'),

@@ -5,23 +5,11 @@ NMEA, stability reports and diagnostics; about 130 kB, a chunk per second). Its 
 cut at a random length or has one random byte changed; metadata.yaml stays as written.
 
 Never a traceback, never a hang, and the input is never changed (its SHA-256 before and
-after). The exit status depends on where the damage is, because of what the check verifies:
-
-* CRCs: the summary section's (with the footer's offsets), and each chunk's uncompressed CRC
-  (the chunk's compressed records, and its compression name and CRC field themselves); the
-  chunk index, in the CRC'd summary, pins each chunk's offset, length and compressed size; the
-  magic at both ends; the header's profile. Damage to any of these: exit 2 (the file is
-  truncated, corrupt, or not a ROS 2 bag). A truncation always removes the footer: exit 2.
-* Not covered by any CRC, and read by nothing the check compares (the check reads the data
-  section through the summary's chunk index, not record by record): the message index records,
-  the DataEnd record (its data-section CRC is written as 0, "not computed"), the header's
-  library string and record length, each chunk's message_start_time, message_end_time,
-  uncompressed_size and records-length fields, and the length prefixes of metadata records.
-  Exit 0 is the truth there (the check cannot see it), 2 if it happens to.
-* Metadata records (the configuration, the run record, the stability parameters, rosbag2's
-  record) carry no CRC: their text is read and compared (the reproduction re-runs the
-  configuration; the rosbag2 record is compared with metadata.yaml), so damage there gives a
-  difference (exit 1), a refusal (2), or nothing when the changed byte does not matter (0).
+after). Every damaged copy is refused with exit 2 and one line: the data section is covered
+by the CRC in its DataEnd record (written by the bag writer, verified by the check before it
+reads anything else: chunk headers, message indexes and metadata records included), the
+summary section and the footer's offsets by the summary CRC, and the two magics are compared.
+A truncation always removes the footer.
 
 The in-process runs (``gyrocompass_sim.cli.main``) are many and cheap; a few runs of the real
 command lines as subprocesses, with a timeout, show the same for the processes themselves.
@@ -36,6 +24,7 @@ import shutil
 import struct
 import subprocess
 import sys
+import zlib
 
 from hypothesis import HealthCheck, example, given, settings, strategies as st
 import pytest
@@ -51,47 +40,30 @@ REPLAY_TIMEOUT_S = 60
 
 @dataclasses.dataclass(frozen=True)
 class Layout:
-    """Byte ranges [start, end) of the valid file, by what the check makes of damage there."""
+    """What the valid file holds where: its size, the bodies [start, end) of its metadata
+    records, and the data-section CRC of its DataEnd record."""
 
     size: int
-    unverified: tuple  # exit 0 or 2
-    metadata_bodies: tuple  # exit 0, 1 or 2
-
-    def allowed(self, offset: int) -> set:
-        if any(a <= offset < b for a, b in self.metadata_bodies):
-            return {0, 1, 2}
-        if any(a <= offset < b for a, b in self.unverified):
-            return {0, 2}
-        return {2}
+    metadata_bodies: tuple
+    data_end: int  # offset of the DataEnd record: the data section's CRC covers the bytes before it
+    data_crc: int
 
 
 def layout_of(data: bytes) -> Layout:
     """Walk the data section record by record (opcode, uint64 length, body) up to the summary."""
     (summary_start,) = struct.unpack_from('<Q', data, len(data) - len(MAGIC) - FOOTER_BYTES + 9)
-    unverified, bodies = [], []
+    bodies, data_end, data_crc = [], None, None
     pos = len(MAGIC)
     while pos < summary_start:
         opcode = data[pos]
         (length,) = struct.unpack_from('<Q', data, pos + 1)
         body, end = pos + 9, pos + 9 + length
-        if opcode in (OP_MESSAGE_INDEX, OP_DATA_END):
-            unverified.append((pos, end))
-        elif opcode == OP_HEADER:
-            (profile_len,) = struct.unpack_from('<I', data, body)
-            unverified.append((pos + 1, body))  # its record length
-            unverified.append((body + 4 + profile_len, end))  # the library string
-        elif opcode == OP_METADATA:
-            unverified.append((pos + 1, body))
+        if opcode == OP_METADATA:
             bodies.append((body, end))
-        elif opcode == OP_CHUNK:
-            # message_start_time, message_end_time, uncompressed_size (8 each), then the CRC (4),
-            # the compression string (uint32 length + bytes), the records' uint64 length.
-            unverified.append((body, body + 24))
-            (compression_len,) = struct.unpack_from('<I', data, body + 28)
-            records_len_at = body + 32 + compression_len
-            unverified.append((records_len_at, records_len_at + 8))
+        elif opcode == OP_DATA_END:
+            data_end, (data_crc,) = pos, struct.unpack_from('<I', data, body)
         pos = end
-    return Layout(len(data), tuple(unverified), tuple(bodies))
+    return Layout(len(data), tuple(bodies), data_end, data_crc)
 
 
 def sha256_of(directory: Path) -> dict:
@@ -109,7 +81,9 @@ def valid_bag(tmp_path_factory):
     mcap = next(bag.glob('*.mcap'))
     assert run_cli(['check', str(bag)])[0] == 0, 'the unmodified bag must pass'
     data = mcap.read_bytes()
-    return bag, mcap.name, data, layout_of(data), sha256_of(bag)
+    layout = layout_of(data)
+    assert layout.data_crc == zlib.crc32(data[:layout.data_end]) != 0
+    return bag, mcap.name, data, layout, sha256_of(bag)
 
 
 def run_cli(argv: list) -> tuple:
@@ -153,7 +127,7 @@ def test_check_on_a_flipped_byte(valid_bag, tmp_path_factory, where, xor):
     bag = damaged_copy(valid_bag, tmp_path_factory, bytes(damaged))
     before = sha256_of(bag)
     status, _, stderr = run_cli(['check', str(bag)])
-    assert_refused_in_one_line(status, stderr, layout.allowed(offset), f'byte {offset} ^ {xor:#x}')
+    assert_refused_in_one_line(status, stderr, {2}, f'byte {offset} ^ {xor:#x}')
     assert sha256_of(bag) == before
 
 
@@ -174,7 +148,7 @@ def test_check_and_salvage_on_a_truncated_file(valid_bag, tmp_path_factory, wher
 
 
 def test_a_corrupt_configuration_record_is_refused_in_one_line(valid_bag, tmp_path_factory):
-    """A damaged JSON value in the configuration record: a difference or a refusal, not a traceback."""
+    """A damaged JSON value in the configuration record: refused by the data CRC, not a traceback."""
     _, name, data, layout, _ = valid_bag
     key = b'"start.latitude_deg"'  # in the record the values are JSON texts, e.g. '45.0'
     at = data.find(b'45.0')
@@ -182,7 +156,7 @@ def test_a_corrupt_configuration_record_is_refused_in_one_line(valid_bag, tmp_pa
     damaged = data[:at] + b'x5.0' + data[at + 4:]
     bag = damaged_copy(valid_bag, tmp_path_factory, damaged)
     status, _, stderr = run_cli(['check', str(bag)])
-    assert_refused_in_one_line(status, stderr, {1, 2}, f'JSON value at {at} ({key.decode()})')
+    assert_refused_in_one_line(status, stderr, {2}, f'JSON value at {at} ({key.decode()})')
 
 
 def run_command(argv: list, timeout_s: float) -> subprocess.CompletedProcess:
@@ -208,7 +182,7 @@ def test_check_command_never_hangs_nor_tracebacks(valid_bag, tmp_path_factory, c
     before = sha256_of(bag)
     proc = run_command(['check', str(bag)], CHECK_TIMEOUT_S)
     assert 'Traceback' not in proc.stderr + proc.stdout, proc.stderr
-    assert_refused_in_one_line(proc.returncode, proc.stderr, {2} if cut else layout.allowed(offset), what)
+    assert_refused_in_one_line(proc.returncode, proc.stderr, {2}, what)
     assert sha256_of(bag) == before
 
 
@@ -216,16 +190,14 @@ def test_check_command_never_hangs_nor_tracebacks(valid_bag, tmp_path_factory, c
 @given(cut=st.booleans(), where=st.floats(min_value=0.0, max_value=1.0, exclude_max=True), xor=st.integers(1, 255))
 @example(cut=True, where=0.5, xor=1)
 def test_replay_never_hangs_nor_tracebacks(valid_bag, tmp_path_factory, cut, where, xor):
-    """Replay reads what the structure check reads, chunk by chunk as it plays: the same verdicts,
-    except that it does not compare metadata records (0 there unless they do not parse)."""
+    """Replay verifies the CRCs the structure check does before it publishes: the same verdict."""
     _, name, data, layout, _ = valid_bag
     content, offset, what = damage(data, cut, where, xor)
     bag = damaged_copy(valid_bag, tmp_path_factory, content)
     before = sha256_of(bag)
     proc = run_command(['replay', str(bag), '--rate', '1000'], REPLAY_TIMEOUT_S)
     assert 'Traceback' not in proc.stderr + proc.stdout, proc.stderr
-    allowed = {2} if cut else layout.allowed(offset)
-    assert_refused_in_one_line(proc.returncode, proc.stderr, allowed, what)
+    assert_refused_in_one_line(proc.returncode, proc.stderr, {2}, what)
     assert sha256_of(bag) == before
 
 
