@@ -199,9 +199,11 @@ def test_a_diverging_run_keeps_its_reports_up_to_there(tmp_path):
         assert check_stability(bag) == []
 
 
-def write_live_bag(bag_dir, scenario, drop):
+def write_live_bag(bag_dir, scenario, drop, motion_lag_ns=0):
     """A bag as a recorder of a live graph would write it: every sample, and the reports of a
-    stability_node that missed the messages ``drop(topic, msg)`` picks; logged on arrival."""
+    stability_node that missed the messages ``drop(topic, msg)`` picks; logged on arrival,
+    the motions ``motion_lag_ns`` after the states of their sample (a recorder that takes
+    each topic's queue in turn)."""
     node = StabilityMonitor(MonitorConfig())
     with BagWriter(bag_dir, config=scenario.parameter_dict) as out:
         for name in (topics.STATE, topics.MOTION):
@@ -220,9 +222,22 @@ def write_live_bag(bag_dir, scenario, drop):
                         out.write(topics.STABILITY, serialize_message(messages.stability_report_message(report)),
                                   next_ns + 2_000_000)
                     next_ns += S
-                out.write(topic, data, ns + 1_000_000)
+                out.write(topic, data, ns + 1_000_000 + (motion_lag_ns if topic == topics.MOTION else 0))
                 if not drop(topic, msg):
                     (node.on_state if topic == topics.STATE else node.on_motion)(msg)
+
+
+def test_a_live_bag_whose_motions_were_logged_late_rechecks_in_sample_order(tmp_path):
+    # As in a make-demo recording on a loaded machine: in log order the motions run 10 s of
+    # stamps behind the states, twice the stale timeout.
+    scenario = scenario_from_parameters({**TURN, 'maneuvers.durations_s': [20.0, 40.0, 20.0], 'nmea.rate_hz': 0.0})
+    write_live_bag(tmp_path / 'live', scenario, lambda topic, msg: False, motion_lag_ns=10 * S)
+    with BagReader(tmp_path / 'live') as bag:
+        logged = [msg for _, msg in bag.deserialized([topics.STATE, topics.MOTION])]
+        assert check_stability(bag) == []
+        reports = [msg for _, msg in bag.deserialized([topics.STABILITY])]
+    # Fed in log order instead, the monitor takes the lagging motions for the latest input: STALE.
+    assert any('the monitor makes none (STALE' in line for line in recheck_reports(logged, reports))
 
 
 def test_a_live_bag_rechecks_within_the_tolerance_and_not_bit_for_bit(tmp_path):

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import heapq
 import json
 import math
 import struct
@@ -389,6 +390,20 @@ def monitor_config_of(bag) -> MonitorConfig:
     return MonitorConfig.from_values(values, scenario)
 
 
+def _states_and_motions_by_stamp(bag):
+    """The recorded states and motions in sample order: by stamp, a state before the motion of
+    its sample, as gyrocompass_node publishes them.
+
+    Not in log order: a recorder takes each topic's queue in turn, so in a live bag one
+    stream can run seconds of stamps ahead of the other (seen: motions 10 s behind the
+    states at 550x real time). Fed in that order, the monitor would file a state long
+    before its motion, or count the lagging stream's stamps as the latest input (STALE).
+    """
+    streams = [((stamp_ns(msg.header.stamp), rank, msg) for _, msg in bag.deserialized([topic]))
+               for rank, topic in enumerate((topics.STATE, topics.MOTION))]
+    return (msg for _, _, msg in heapq.merge(*streams, key=lambda item: item[:2]))
+
+
 def check_stability(bag) -> list[str]:
     """Part (c) of ``gyrocompass check``: the recorded reports against reports re-made from the recorded stream.
 
@@ -418,7 +433,6 @@ def check_stability(bag) -> list[str]:
         if reports and all(math.isnan(r.angular_momentum) for r in reports):
             # stability_node knows Bashirov's fields only from its scenario_file: it had none.
             config = MonitorConfig.from_values(config.parameter_dict())
-        states_and_motions = (msg for _, msg in bag.deserialized([topics.STATE, topics.MOTION]))
-        return recheck_reports(states_and_motions, reports, config=config, tolerance=LIVE_TOLERANCE)
+        return recheck_reports(_states_and_motions_by_stamp(bag), reports, config=config, tolerance=LIVE_TOLERANCE)
     except RuntimeError as err:  # rclpy's RMWError: a message its type does not decode
         return [f'stopped at a message that does not deserialize ({str(err).splitlines()[0].split(", at /")[0]})']
