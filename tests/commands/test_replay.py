@@ -166,7 +166,9 @@ def _replay(bag: Path, *args: str) -> subprocess.Popen:
         stderr=subprocess.PIPE, text=True)
 
 
-@pytest.mark.parametrize('rate, count, offset_s', [(1.0, 16, 0.0), (10.0, 121, 2.0)])
+# At rate 1, 3 s of playing: over 1.5 s a shared machine's late wake-ups moved the fitted
+# rate by 1.07 % once (a load of two busy cores); the slope's error falls with the span.
+@pytest.mark.parametrize('rate, count, offset_s', [(1.0, 31, 0.0), (10.0, 121, 2.0)])
 def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count, offset_s):
     """Publication times follow the recorded log times divided by the rate.
 
