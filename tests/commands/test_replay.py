@@ -13,14 +13,11 @@ import random
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -30,6 +27,8 @@ from gyrocompass_sim.bag import qos as qos_mod
 from gyrocompass_sim.bag.reader import BagReader, message_class
 from gyrocompass_sim.bag.samples import sample
 from gyrocompass_sim.bag.writer import BagWriter
+
+from tests.ros_harness import SpunNode
 
 TYPES = {'heading': 'gyrocompass_msgs/msg/Heading', 'state': 'gyrocompass_msgs/msg/GyroState'}
 PERIOD_NS = 100_000_000  # 10 Hz, as the simulation publishes
@@ -73,44 +72,17 @@ class Recording:
     subscriptions: list
 
 
-class Listener:
-    """One node for the whole module (in a context of its own), spun in a thread.
-
-    A new DDS participant per test is avoided on purpose: participants created one after the
-    other in a process get ever higher participant ids, beyond the range of ports that
-    localhost-only discovery announces to.
-    """
+class Listener(SpunNode):
+    """The subscribing side: one node for the whole module, in this module's domain."""
 
     def __init__(self) -> None:
-        self.context = rclpy.Context()
-        saved = {k: os.environ.get(k) for k in TRANSPORT_ENV}
-        os.environ.update(TRANSPORT_ENV)  # read when the DDS participant is created
-        try:
-            rclpy.init(context=self.context, domain_id=DOMAIN_ID)
-            self.node = rclpy.create_node('replay_listener', context=self.context)
-        finally:
-            for key, value in saved.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            with self._lock:
-                self.executor.spin_once(timeout_sec=0.02)
+        super().__init__('replay_listener', DOMAIN_ID, TRANSPORT_ENV)
 
     def listen(self, test: str, clock: bool = False) -> Recording:
         """Subscribe raw to the test's topics (reliable where the bag offers reliable)."""
         heading, state = _topics(test)
         recording = Recording({heading: [], state: []}, [], [])
-        with self._lock:
+        with self.lock:
             for topic, kind, reliability in ((heading, 'heading', ReliabilityPolicy.RELIABLE),
                                              (state, 'state', ReliabilityPolicy.BEST_EFFORT)):
                 recording.subscriptions.append(self.node.create_subscription(
@@ -131,16 +103,9 @@ class Listener:
 
     def stop(self, recording: Recording) -> None:
         time.sleep(0.2)  # the callbacks of the last messages
-        with self._lock:
+        with self.lock:
             for subscription in recording.subscriptions:
                 self.node.destroy_subscription(subscription)
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')

@@ -10,14 +10,11 @@ import os
 import random
 import signal
 import subprocess
-import threading
 import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -26,6 +23,8 @@ from gyrocompass_sim.bag.check import structure_differences
 from gyrocompass_sim.bag.reader import BagReader, message_class
 from gyrocompass_sim.bag.samples import sample
 from gyrocompass_sim.bag.schema import type_hash
+
+from tests.ros_harness import SpunNode
 
 RECORDER = (Path(__file__).resolve().parents[2]
             / 'install/gyrocompass_sim/lib/gyrocompass_sim/recorder_node')
@@ -45,46 +44,15 @@ RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 pytestmark = pytest.mark.skipif(not RECORDER.exists(), reason='the workspace is not built')
 
 
-class Simulation:
+class Simulation(SpunNode):
     """The publishing side: one node with parameters (the 'configuration'), spun in a thread."""
 
     def __init__(self) -> None:
-        self.context = rclpy.Context()
-        saved = {k: os.environ.get(k) for k in TRANSPORT_ENV}
-        os.environ.update(TRANSPORT_ENV)  # read when the DDS participant is created
-        try:
-            rclpy.init(context=self.context, domain_id=DOMAIN_ID)
-            self.node = rclpy.create_node(SIM_NODE, context=self.context)
-        finally:
-            for key, value in saved.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
-        for name, value in SIM_PARAMETERS.items():
-            self.node.declare_parameter(name, value)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            with self._lock:
-                self.executor.spin_once(timeout_sec=0.02)
+        super().__init__(SIM_NODE, DOMAIN_ID, TRANSPORT_ENV, SIM_PARAMETERS)
 
     def publisher(self, type_name: str, topic: str, qos: QoSProfile = RELIABLE):
-        with self._lock:
+        with self.lock:
             return self.node.create_publisher(message_class(type_name), topic, qos)
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')
