@@ -30,8 +30,6 @@ import sys
 import tempfile
 import time
 
-from gyrocompass_sim.processes import stop_process
-
 RATE_HZ = 10.0
 SIMULATED_S = float(os.environ.get('BENCH_FTRT_SIMULATED_S', '7200'))
 BASELINE_S = min(SIMULATED_S, 1800.0)
@@ -97,22 +95,8 @@ def baseline_publisher(duration_s: float) -> int:
 def _measure(argv: list, tmp: Path, tag: str, simulated_s: float) -> dict:
     from bench import common
 
-    out = tmp / f'{tag}.json'
-    receiver = common.start(common.receiver_argv(out, idle_timeout_s=60.0), log=tmp / f'{tag}.receiver.log')
-    try:
-        t0 = time.monotonic()
-        publisher = common.start(argv, log=tmp / f'{tag}.publisher.log')
-        try:
-            status = publisher.wait(timeout=simulated_s / 20.0 + 120.0)
-        finally:
-            stop_process(publisher)
-        publisher_wall_s = time.monotonic() - t0
-        receiver.wait(timeout=60.0)
-    finally:
-        stop_process(receiver)
-    if status != 0:
-        raise RuntimeError(f'{tag}: exit status {status}: {(tmp / f"{tag}.publisher.log").read_text()[-500:]}')
-    data = json.loads(out.read_text())
+    data, publisher_wall_s = common.publish_to_receiver(argv, {'idle_timeout_s': 60.0}, tmp, tag,
+                                                        timeout_s=simulated_s / 20.0 + 120.0)
     state = data[common.STATE]
     span_wall_s = (state['last_recv_ns'] - state['first_recv_ns']) * 1e-9
     span_sim_s = (state['last_stamp_ns'] - state['first_stamp_ns']) * 1e-9

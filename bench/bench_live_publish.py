@@ -28,8 +28,6 @@ import sys
 import tempfile
 import time
 
-from gyrocompass_sim.processes import stop_process
-
 RATES_HZ = (10.0, 100.0, 1000.0)
 DURATION_S = float(os.environ.get('BENCH_LIVE_PUBLISH_S', '10'))
 
@@ -101,21 +99,9 @@ def analyse(track: dict, rate_hz: float, expected: int) -> dict:
 def _measure(publisher_argv: list, tmp: Path, tag: str, rate_hz: float, topics: tuple) -> dict:
     from bench import common
 
-    out = tmp / f'{tag}.json'
-    receiver = common.start(common.receiver_argv(out, topics, keep_times=(common.STATE,), clock='wall',
-                                                 idle_timeout_s=30.0), log=tmp / f'{tag}.receiver.log')
-    try:
-        publisher = common.start(publisher_argv, log=tmp / f'{tag}.publisher.log')
-        try:
-            status = publisher.wait(timeout=DURATION_S + 90.0)
-        finally:
-            stop_process(publisher)
-        receiver.wait(timeout=60.0)
-    finally:
-        stop_process(receiver)
-    if status != 0:
-        raise RuntimeError(f'{tag}: the publisher exited {status}: {(tmp / f"{tag}.publisher.log").read_text()[-500:]}')
-    data = json.loads(out.read_text())
+    data, _ = common.publish_to_receiver(
+        publisher_argv, {'topics': topics, 'keep_times': (common.STATE,), 'clock': 'wall', 'idle_timeout_s': 30.0},
+        tmp, tag, timeout_s=DURATION_S + 90.0)
     return analyse(data[common.STATE], rate_hz, int(round(DURATION_S * rate_hz)) + 1) | {
         'counts': {t: data[t]['count'] for t in topics}}
 

@@ -91,6 +91,31 @@ def start(argv: list, env: dict | None = None, log: Path | None = None, **kw) ->
             out.close()
 
 
+def publish_to_receiver(publisher_argv: list, receiver_options: dict, tmp: Path, tag: str,
+                        timeout_s: float) -> tuple[dict, float]:
+    """Start a receiver (``receiver_argv(out, **receiver_options)``), then the publisher; wait for
+    both, stopping whichever is left. Returns (the receiver's JSON, the publisher's wall seconds);
+    RuntimeError with the end of its log if the publisher failed."""
+    from gyrocompass_sim.processes import stop_process
+
+    out = tmp / f'{tag}.json'
+    receiver = start(receiver_argv(out, **receiver_options), log=tmp / f'{tag}.receiver.log')
+    try:
+        t0 = time.monotonic()
+        publisher = start(publisher_argv, log=tmp / f'{tag}.publisher.log')
+        try:
+            status = publisher.wait(timeout=timeout_s)
+        finally:
+            stop_process(publisher)
+        publisher_wall_s = time.monotonic() - t0
+        receiver.wait(timeout=60.0)
+    finally:
+        stop_process(receiver)
+    if status != 0:
+        raise RuntimeError(f'{tag}: the publisher exited {status}: {(tmp / f"{tag}.publisher.log").read_text()[-500:]}')
+    return json.loads(out.read_text()), publisher_wall_s
+
+
 def rss_bytes(pid: int) -> int | None:
     """Resident set size of ``pid`` (VmRSS of /proc/<pid>/status), None once it has gone."""
     try:
