@@ -390,18 +390,30 @@ def monitor_config_of(bag) -> MonitorConfig:
     return MonitorConfig.from_values(values, scenario)
 
 
-def _states_and_motions_by_stamp(bag):
-    """The recorded states and motions in sample order: by stamp, a state before the motion of
-    its sample, as gyrocompass_node publishes them.
+def _in_sample_order(states_and_motions):
+    """Recorded states and motions (in log order) in sample order: by stamp, a state before the
+    motion of its sample, as gyrocompass_node publishes them.
 
-    Not in log order: a recorder takes each topic's queue in turn, so in a live bag one
-    stream can run seconds of stamps ahead of the other (seen: motions 10 s behind the
-    states at 550x real time). Fed in that order, the monitor would file a state long
-    before its motion, or count the lagging stream's stamps as the latest input (STALE).
+    Not log order: a recorder takes each topic's queue in turn, so in a live bag one stream
+    can run seconds of stamps ahead of the other (seen: motions 10 s behind the states at
+    550x real time). Fed in that order, the monitor would file a state long before its
+    motion, or count the lagging stream's stamps as the latest input (STALE). Each topic's
+    own stream is in stamp order, so a message can go once both streams have passed its
+    stamp: one pass over the bag, holding only the lag between the two.
     """
-    streams = [((stamp_ns(msg.header.stamp), rank, msg) for _, msg in bag.deserialized([topic]))
-               for rank, topic in enumerate((topics.STATE, topics.MOTION))]
-    return (msg for _, _, msg in heapq.merge(*streams, key=lambda item: item[:2]))
+    rank = {topics.STATE: 0, topics.MOTION: 1}
+    latest = dict.fromkeys(rank)
+    held = []
+    for n, (topic, msg) in enumerate(states_and_motions):
+        ns = stamp_ns(msg.header.stamp)
+        heapq.heappush(held, (ns, rank[topic], n, msg))
+        latest[topic] = ns
+        if None not in latest.values():
+            horizon = min(latest.values())
+            while held and held[0][0] < horizon:
+                yield heapq.heappop(held)[3]
+    while held:
+        yield heapq.heappop(held)[3]
 
 
 def check_stability(bag) -> list[str]:
@@ -433,6 +445,7 @@ def check_stability(bag) -> list[str]:
         if reports and all(math.isnan(r.angular_momentum) for r in reports):
             # stability_node knows Bashirov's fields only from its scenario_file: it had none.
             config = MonitorConfig.from_values(config.parameter_dict())
-        return recheck_reports(_states_and_motions_by_stamp(bag), reports, config=config, tolerance=LIVE_TOLERANCE)
+        logged = ((m.topic, msg) for m, msg in bag.deserialized([topics.STATE, topics.MOTION]))
+        return recheck_reports(_in_sample_order(logged), reports, config=config, tolerance=LIVE_TOLERANCE)
     except RuntimeError as err:  # rclpy's RMWError: a message its type does not decode
         return [f'stopped at a message that does not deserialize ({str(err).splitlines()[0].split(", at /")[0]})']
