@@ -391,6 +391,27 @@ class SteppedModel:
 
     _solver: object
     _time_s: float
+    _par: np.ndarray
+
+    def _set_up(self, params: BashirovParameters, latitude_rad: float, initial: BashirovInitialConditions,
+                earth: Earth, rtol: float) -> None:
+        check_rtol(rtol)
+        self.params = params
+        self.initial = initial
+        self.system = bashirov_system(params, latitude_rad, earth)
+
+    def _start(self, model: int, t0_s: float, y0: np.ndarray, rtol: float, atol: np.ndarray, backend: str) -> None:
+        self._solver = integrate.Dop853(model, self._par, float(t0_s), y0, rtol, atol, backend=backend)
+        self._time_s = float(t0_s)
+
+    def _step(self, t_eval_s, state_size: int) -> np.ndarray:
+        """The solver's states at ``t_eval_s`` (checked against the time reached), (m, state_size)."""
+        t = check_times(t_eval_s, self._time_s)
+        if not t.size:
+            return np.empty((0, state_size))
+        states = self._solver.advance(t)
+        self._time_s = float(t[-1])
+        return states
 
     @property
     def time_s(self) -> float:
@@ -432,24 +453,16 @@ class BashirovModel(SteppedModel):
                  initial: BashirovInitialConditions = BashirovInitialConditions(),
                  earth: Earth = EARTH, rtol: float = 1e-10, t0_s: float = 0.0,
                  backend: str = 'auto'):
-        check_rtol(rtol)
-        self.params = params
-        self.initial = initial
-        self.system = bashirov_system(params, latitude_rad, earth)
+        self._set_up(params, latitude_rad, initial, earth, rtol)
         self._par = self.system.vector
-        y0 = initial_state(self.system, initial)
         h = self.system.h
-        self._solver = integrate.Dop853(integrate.MODEL_FULL, self._par, float(t0_s), y0, rtol,
-                                        rtol * np.array([1.0, 1.0, h, h]), backend=backend)
-        self._time_s = float(t0_s)
+        self._start(integrate.MODEL_FULL, t0_s, initial_state(self.system, initial), rtol,
+                    rtol * np.array([1.0, 1.0, h, h]), backend)
 
     def advance(self, t_eval_s) -> dict:
         """Integrate to t_eval_s[-1]; the outputs (see the class) at t_eval_s, (m,) arrays."""
-        t = check_times(t_eval_s, self._time_s)
-        Y = self._solver.advance(t) if t.size else np.empty((0, 4))
+        Y = self._step(t_eval_s, 4)
         a, b, pa, pb = Y[:, 0], Y[:, 1], Y[:, 2], Y[:, 3]
         da, db, _, _ = integrate.eom_full(a, b, pa, pb, self._par)
         H = integrate.hamiltonian_full(a, b, pa, pb, self._par)
-        if t.size:
-            self._time_s = float(t[-1])
         return published_outputs(a, b, da, db, pa, pb, H)

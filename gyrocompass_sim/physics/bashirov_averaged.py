@@ -26,8 +26,7 @@ import numpy as np
 
 from . import integrate
 from .bashirov import (BashirovInitialConditions, BashirovParameters, BashirovSystem, SteppedModel,
-                       bashirov_system, check_rtol, check_times, hamiltonian, momenta_from_rates,
-                       published_outputs)
+                       hamiltonian, momenta_from_rates, published_outputs)
 from .earth import EARTH, Earth
 
 
@@ -141,10 +140,7 @@ class BashirovAveragedModel(SteppedModel):
                  initial: BashirovInitialConditions = BashirovInitialConditions(),
                  earth: Earth = EARTH, rtol: float = 1e-10, t0_s: float = 0.0,
                  backend: str = 'auto'):
-        check_rtol(rtol)
-        self.params = params
-        self.initial = initial
-        self.system = bashirov_system(params, latitude_rad, earth)
+        self._set_up(params, latitude_rad, initial, earth, rtol)
         alpha = -initial.azimuth_rad
         beta = initial.tilt_rad
         if initial.nutation == 'none':
@@ -155,22 +151,17 @@ class BashirovAveragedModel(SteppedModel):
         self._par = averaged_vector(self.system, N)
         # Tolerances: rtol on the angles; the phase grows by omega2 t, so its tolerance
         # is relative (a phase error of rtol * theta rad costs rtol * theta * alpha_0).
-        self._solver = integrate.Dop853(integrate.MODEL_AVERAGED, self._par, float(t0_s),
-                                        np.array([phi1, n, theta]), rtol,
-                                        rtol * np.array([1.0, 1.0, 1.0]), backend=backend)
-        self._time_s = float(t0_s)
+        self._start(integrate.MODEL_AVERAGED, t0_s, np.array([phi1, n, theta]), rtol,
+                    rtol * np.array([1.0, 1.0, 1.0]), backend)
 
     def advance(self, t_eval_s) -> dict:
         """Integrate to t_eval_s[-1]; the outputs at t_eval_s, (m,) arrays."""
-        t = check_times(t_eval_s, self._time_s)
-        Y = self._solver.advance(t) if t.size else np.empty((0, 3))
+        Y = self._step(t_eval_s, 3)
         phi1, n, theta = Y[:, 0], Y[:, 1], Y[:, 2]
         N = self.nutation_invariant
         a, b, da, db = reconstruct(phi1, n, theta, self.system, N)
         pa, pb = momenta_from_rates(a, b, da, db, self.system)
         H = hamiltonian(a, b, pa, pb, self.system)
-        if t.size:
-            self._time_s = float(t[-1])
         out = published_outputs(a, b, da, db, pa, pb, H)
         out['slow_alpha'] = -phi1
         out['slow_beta'] = n
