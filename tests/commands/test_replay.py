@@ -131,9 +131,12 @@ def _replay(bag: Path, *args: str) -> subprocess.Popen:
         stderr=subprocess.PIPE, text=True)
 
 
-# At rate 1, 3 s of playing: over 1.5 s a shared machine's late wake-ups moved the fitted
-# rate by 1.07 % once (a load of two busy cores); the slope's error falls with the span.
-@pytest.mark.parametrize('rate, count, offset_s', [(1.0, 31, 0.0), (10.0, 121, 2.0)])
+# 3 s of playing at rate 1, 4 s at rate 10. Over shorter runs a single stall of the shared
+# machine decided the statistics: at rate 1 over 1.5 s, late wake-ups moved the fitted rate
+# by 1.07 % once (two busy cores); at rate 10 over 1 s, a ~130 ms stall the replay then
+# caught up on filled half of the last quarter (25 arrivals) on an idle machine. The errors
+# fall with the number of arrivals; the bounds are unchanged.
+@pytest.mark.parametrize('rate, count, offset_s', [(1.0, 31, 0.0), (10.0, 421, 2.0)])
 def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count, offset_s):
     """Publication times follow the recorded log times divided by the rate.
 
@@ -173,9 +176,8 @@ def test_replay_keeps_bytes_and_timing(tmp_path, listener, rate, count, offset_s
     lag = published - scheduled
     deviation = np.abs(lag - np.median(lag))
     assert np.median(deviation) < 0.003
-    # No drift by the end either: the median over the last quarter, at least 20 arrivals,
-    # so that one scheduler stall of the shared machine (a 50 ms hiccup the replay then
-    # catches up on, seen at rate 10) does not decide it; the bound stays 3 ms.
+    # No drift by the end either: the median over the last quarter (at least 20 arrivals),
+    # so that one scheduler stall the replay then catches up on does not decide it.
     assert np.median(deviation[-max(len(deviation) // 4, 20):]) < 0.003
     assert np.percentile(deviation, 90) < 0.050
     # /clock: bag time from the start offset on, increasing, at about 50 Hz while playing.
