@@ -1,9 +1,17 @@
-"""A test's own rclpy node, in a context and a ROS domain of its own, spun in a thread."""
+"""What the ROS tests share: a test's own rclpy node spun in a thread, a node-under-test harness, a refused start-up.
+
+- :class:`SpunNode`: a node in a context and a ROS domain of its own, spun in a thread.
+- :class:`PeerHarness`: the closing and waiting of a harness that spins a node under test and
+  a peer on one executor in the test's thread.
+- :func:`refused_at_start_up`: an executable's bad input ends it with exit 2 and one line.
+"""
 
 from __future__ import annotations
 
 import os
+import subprocess
 import threading
+import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -52,3 +60,42 @@ class SpunNode:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+class PeerHarness:
+    """The node under test (``node``) and a test peer (``peer``) on one executor, in a context of their own.
+
+    A subclass creates ``context``, ``node``, ``peer`` and ``executor``; this closes them and
+    spins the executor until a condition holds.
+    """
+
+    context: rclpy.Context
+    node: rclpy.node.Node
+    peer: rclpy.node.Node
+    executor: SingleThreadedExecutor
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.peer.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+    def wait_for(self, predicate, timeout_s: float = 5.0) -> bool:
+        """Spin until ``predicate()`` is true (True) or ``timeout_s`` has passed (False)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+            if predicate():
+                return True
+        return False
+
+
+def refused_at_start_up(command: list, executable: str, env: dict, timeout_s: float = 60.0) -> str:
+    """Run ``command``, assert that it ends with exit 2 and one line ``EXECUTABLE: error: ...`` on
+    stderr, and return what follows ``error:`` on that line."""
+    done = subprocess.run([str(c) for c in command], env=env, capture_output=True, text=True, timeout=timeout_s)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2, done.stderr
+    prefix = f'{executable}: error: '
+    assert len(lines) == 1 and lines[0].startswith(prefix), lines
+    return lines[0][len(prefix):]

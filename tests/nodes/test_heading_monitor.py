@@ -7,7 +7,6 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a per-run ROS_DOMAIN_ID).
 import math
 import os
 import socket
-import subprocess
 import time
 from pathlib import Path
 
@@ -23,13 +22,14 @@ from std_msgs.msg import Float64, String  # noqa: E402
 
 from gyrocompass_sim.nodes.heading_monitor import HeadingMonitorNode  # noqa: E402
 from gyrocompass_sim.sim import topics  # noqa: E402
+from tests.ros_harness import PeerHarness, refused_at_start_up  # noqa: E402
 
 BIN = Path(__file__).resolve().parents[2] / 'install/gyrocompass_sim/lib/gyrocompass_sim'
 A_TOPIC, B_TOPIC = '/port/gyrocompass/heading', '/starboard/gyrocompass/heading'
 STATUS = 'heading_monitor: heading difference'
 
 
-class Harness:
+class Harness(PeerHarness):
     """The node under test and a peer that publishes the two headings and collects the outputs."""
 
     def __init__(self, **params):
@@ -54,20 +54,6 @@ class Harness:
         self.executor.add_node(self.peer)
         outputs = (self.node.difference_pub, self.node.diag_pub, self.node.nmea_pub)
         assert self.wait_for(lambda: all(p.get_subscription_count() for p in (*self.pubs.values(), *outputs)), 10.0)
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.peer.destroy_node()
-        rclpy.shutdown(context=self.context)
-
-    def wait_for(self, predicate, timeout_s: float = 5.0) -> bool:
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-            if predicate():
-                return True
-        return False
 
     def publish(self, a_deg: float, b_deg: float, status=Heading.SETTLED):
         for topic, deg in ((A_TOPIC, a_deg), (B_TOPIC, b_deg)):
@@ -161,8 +147,5 @@ def test_alarm_sentences_also_go_out_as_udp_datagrams():
 ], ids=['same-topic', 'same-topic-once-resolved', 'threshold', 'delay', 'monitor-namespace', 'compass-namespace',
         'stability-namespace', 'recorder-namespaces'])
 def test_bad_input_at_start_up_is_one_line_and_exit_2(executable, args, fragment):
-    done = subprocess.run([str(BIN / executable), '--ros-args', *args], env=dict(os.environ),
-                          capture_output=True, text=True, timeout=60)
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2, done.stderr
-    assert len(lines) == 1 and lines[0].startswith(f'{executable}: error: ') and fragment in lines[0], lines
+    message = refused_at_start_up([BIN / executable, '--ros-args', *args], executable, dict(os.environ))
+    assert fragment in message

@@ -34,6 +34,7 @@ from gyrocompass_sim.physics.koshlyakov import Damping, state_rate  # noqa: E402
 from gyrocompass_sim.physics.motion import PlannedSegment, Segment, ShipState  # noqa: E402
 from gyrocompass_sim.physics.segment_omega import segment_omega_rad_s  # noqa: E402
 from gyrocompass_sim.physics.stability_frozen import frozen_analysis  # noqa: E402
+from tests.ros_harness import PeerHarness, refused_at_start_up  # noqa: E402
 
 NU = EARTH.schuler_frequency_rad_s
 U = EARTH.rotation_rate_rad_s
@@ -49,7 +50,7 @@ def to_time(t_s: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-class Harness:
+class Harness(PeerHarness):
     """The node under test, a publisher of its inputs and a collector of its outputs, on one executor."""
 
     def __init__(self, **params):
@@ -75,24 +76,10 @@ class Harness:
                              and self.node.diag_pub.get_subscription_count() >= 1
                              and self.node.report_pub.get_subscription_count() >= 1, 10.0)
 
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.peer.destroy_node()
-        rclpy.shutdown(context=self.context)
-
     def spin(self, seconds: float):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
-
-    def wait_for(self, predicate, timeout_s: float = 5.0):
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-            if predicate():
-                return True
-        return False
 
     def publish_sample(self, t_s, omega, *, segment=(0, 'cruise'), motion=None, alpha1=0.0, delta1=0.0,
                        b1=B, b2=B, nu=NU, model='koshlyakov'):
@@ -343,8 +330,6 @@ def test_executable_reports_stale_and_exits_cleanly_on_a_signal(sig):
 
 @pytest.mark.skipif(not EXECUTABLE.exists(), reason='colcon workspace not built')
 def test_executable_refuses_a_bad_parameter_in_one_line():
-    proc = subprocess.run([sys.executable, str(EXECUTABLE), '--ros-args', '-p', 'warn_margin_ratio:=2.0'],
-                          env=ros_env(), capture_output=True, text=True, timeout=30)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('stability_node: error: parameter warn_margin_ratio')
+    message = refused_at_start_up([sys.executable, EXECUTABLE, '--ros-args', '-p', 'warn_margin_ratio:=2.0'],
+                                  'stability_node', ros_env(), timeout_s=30.0)
+    assert message.startswith('parameter warn_margin_ratio')
