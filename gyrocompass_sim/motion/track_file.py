@@ -5,8 +5,11 @@
 - ``.csv``: a header naming the columns ``time``, ``latitude_deg``, ``longitude_deg``,
   ``speed_kn``, ``course_deg`` and optionally ``heading_deg``; ``time`` is seconds since
   the Unix epoch or ISO 8601 with a zone (``2026-12-16T18:00:00Z``).
-- ``.gpx``: ``trkpt`` elements with ``lat``, ``lon``, ``<time>`` and the GPX 1.0 ``<speed>``
-  (m/s) and ``<course>`` (deg) children, optionally ``<heading>`` (deg) in any namespace.
+- ``.gpx``: ``trkpt`` elements with ``lat``, ``lon`` and ``<time>``; the GPX 1.0 ``<speed>``
+  (m/s) and ``<course>`` (deg) children, and ``<heading>`` (deg), are optional, in any
+  namespace (so also a GPX 1.1 extension's). A point without speed or course, as phones and
+  chart plotters write them, gets the velocity over ground of :func:`ground_velocity`: central
+  differences of the positions about it.
 
 A file that cannot be read, or one that is not of its format, raises TrackError naming
 the file and the line. Sentences and samples that are merely unusable are rejected, each
@@ -20,15 +23,18 @@ import datetime
 import math
 from pathlib import Path
 
+import numpy as np
+
 from gyrocompass_sim.motion import nmea_input
 from gyrocompass_sim.motion.estimator import EstimatorConfig
 from gyrocompass_sim.motion.samples import MotionSample, Track, TrackError
+from gyrocompass_sim.physics.angles import wrap_2pi, wrap_pi
+from gyrocompass_sim.physics.earth import EARTH
 from gyrocompass_sim.sim.params import KNOT_MPS
 
 NMEA_SUFFIXES = ('.nmea', '.log', '.txt')
 # No ship makes 100 kn (the scripted mode's maximum speed); a faster sample or jump is refused.
 MAX_SPEED_MPS = 100.0 * KNOT_MPS
-EARTH_RADIUS_M = 6_371_000.0  # for the jump test only: haversine distance between fixes
 # Below this speed the course over ground is noise (the estimator's default threshold).
 MIN_COURSE_SPEED_MPS = EstimatorConfig().min_course_speed_mps
 
@@ -143,7 +149,7 @@ def read_csv(data: bytes, path: str) -> tuple:
 def read_gpx(data: bytes, path: str) -> tuple:
     """(samples with their line numbers, rejections) of a GPX track."""
     from xml.parsers import expat
-    samples, stack, point = [], [], None
+    points, stack, point = [], [], None
     text_parts = []
     parser = expat.ParserCreate()
 
@@ -163,7 +169,7 @@ def read_gpx(data: bytes, path: str) -> tuple:
         if point is not None and tag in ('time', 'speed', 'course', 'heading'):
             point[tag] = ''.join(text_parts).strip()
         if tag == 'trkpt' and point is not None:
-            samples.append(_gpx_sample(path, point))
+            points.append(_gpx_point(path, point))
             point = None
         text_parts.clear()
 
@@ -174,28 +180,93 @@ def read_gpx(data: bytes, path: str) -> tuple:
         parser.Parse(data, True)
     except expat.ExpatError as err:
         raise TrackError(f'{path}:{err.lineno}: not well-formed XML ({expat.ErrorString(err.code)})') from None
-    return samples, []
+    return _gpx_samples(points), []
 
 
-def _gpx_sample(path: str, point: dict) -> tuple:
+def _gpx_point(path: str, point: dict) -> tuple:
+    """(line, stamp_ns, lat, lon, speed, course, heading) of a trkpt, in ns, rad and m/s; NaN for a
+    speed, course or heading it does not give."""
     line = point['line']
-    missing = [k for k in ('lat', 'lon', 'time', 'speed', 'course') if not point.get(k)]
+    missing = [k for k in ('lat', 'lon', 'time') if not point.get(k)]
     if missing:
         raise TrackError(f'{path}:{line}: trkpt without ' + ', '.join(missing))
     try:
         stamp = _csv_time_ns(point['time'])
-        lat, lon, speed, course = (float(point[k]) for k in ('lat', 'lon', 'speed', 'course'))
-        heading = float(point['heading']) if point.get('heading') else math.nan
+        lat, lon, speed, course, heading = (float(point[k]) if point.get(k) else math.nan
+                                            for k in ('lat', 'lon', 'speed', 'course', 'heading'))
     except ValueError as err:
         raise TrackError(f'{path}:{line}: {err}') from None
-    return line, MotionSample(stamp, math.radians(lat), math.radians(lon), speed, math.radians(course),
-                              math.radians(heading))
+    return line, stamp, math.radians(lat), math.radians(lon), speed, math.radians(course), math.radians(heading)
+
+
+def _gpx_samples(points: list) -> list:
+    """The numbered samples of the parsed trkpts, the velocity over ground derived where a point lacks it."""
+    if not points:
+        return []
+    lines, stamps = [p[0] for p in points], np.array([p[1] for p in points], dtype=np.int64)
+    lat, lon, speed, course, heading = (np.array([p[k] for p in points], dtype=float) for k in range(2, 7))
+    derived_speed, derived_course = ground_velocity(stamps, lat, lon)
+    speed = np.where(np.isnan(speed), derived_speed, speed)
+    course = np.where(np.isnan(course), derived_course, course)
+    return [(lines[i], MotionSample(int(stamps[i]), float(lat[i]), float(lon[i]), float(speed[i]),
+                                    float(course[i]), float(heading[i]))) for i in range(len(points))]
+
+
+def ground_velocity(stamp_ns, latitude_rad, longitude_rad, radius_m: float = EARTH.radius_m) -> tuple:
+    """(speed m/s, course rad in [0, 2 pi)) over ground at each fix, from the fixes either side of it.
+
+    The displacements d-, d+ from the fix before to this one and from this one to the next,
+    in the local north-east plane of the fix (north R dlat, east R cos(lat) dlon, R the
+    sphere's radius of physics.earth), give the velocity by the three-point central
+    difference for uneven steps h-, h+:
+
+        v = (h-^2 d+ + h+^2 d-) / (h- h+ (h- + h+)),
+
+    exact on a quadratic path. Its error is h^2 |d3x/dt3| / 6 on a smooth path, at most
+    |jump of the acceleration| h / 4 where the acceleration jumps between the neighbours
+    (where a turn starts), and a rounding e of the positions adds up to e / h (2 e / h at
+    the first and the last fix, which take the one-sided difference). Below
+    MIN_COURSE_SPEED_MPS the course is NaN: there it is noise (the estimator's rule, and
+    :func:`rejection` accepts it). A step that does not increase in time gives NaN.
+
+    Args:
+        stamp_ns: (n,) int, ns.
+        latitude_rad, longitude_rad: (n,) rad.
+        radius_m: the Earth's radius, m.
+
+    Returns:
+        (speed, course), each (n,).
+    """
+    t = (np.asarray(stamp_ns, dtype=np.int64) - int(stamp_ns[0])) * 1e-9
+    lat = np.asarray(latitude_rad, dtype=float)
+    lon = np.asarray(longitude_rad, dtype=float)
+    n = t.size
+    if n < 2:
+        return np.full(n, math.nan), np.full(n, math.nan)
+    i = np.arange(n)
+    before, after = np.maximum(i - 1, 0), np.minimum(i + 1, n - 1)
+    h_minus, h_plus = t - t[before], t[after] - t
+    d_minus = _north_east(lat, lon, i, before, i, radius_m)
+    d_plus = _north_east(lat, lon, i, i, after, radius_m)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        central = (h_minus ** 2 * d_plus + h_plus ** 2 * d_minus) / (h_minus * h_plus * (h_minus + h_plus))
+        v = np.where((h_minus > 0.0) & (h_plus > 0.0), central, math.nan)
+        v[:, 0] = d_plus[:, 0] / h_plus[0] if h_plus[0] > 0.0 else math.nan
+        v[:, -1] = d_minus[:, -1] / h_minus[-1] if h_minus[-1] > 0.0 else math.nan
+    speed = np.hypot(v[0], v[1])
+    course = np.where(speed >= MIN_COURSE_SPEED_MPS, wrap_2pi(np.arctan2(v[1], v[0])), math.nan)
+    return speed, course
+
+
+def _north_east(lat, lon, at, a, b, radius_m: float) -> np.ndarray:
+    """(north, east) of fixes ``b`` from fixes ``a``, m, in the local plane of fixes ``at``; shape (2, n)."""
+    return np.array((radius_m * (lat[b] - lat[a]), radius_m * np.cos(lat[at]) * wrap_pi(lon[b] - lon[a])))
 
 
 def _distance_m(a: MotionSample, b: MotionSample) -> float:
     h = (math.sin((b.latitude_rad - a.latitude_rad) / 2) ** 2
          + math.cos(a.latitude_rad) * math.cos(b.latitude_rad) * math.sin((b.longitude_rad - a.longitude_rad) / 2) ** 2)
-    return 2.0 * EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(h)))
+    return 2.0 * EARTH.radius_m * math.asin(min(1.0, math.sqrt(h)))
 
 
 def rejection(sample: MotionSample, last: MotionSample | None) -> str | None:

@@ -81,11 +81,11 @@ def test_a_bad_csv_stops_the_read_naming_the_line(text, match):
         parse_track(text.encode(), 'x.csv', 'csv')
 
 
-def test_a_gpx_point_without_speed_stops_the_read_naming_its_line():
+def test_a_gpx_point_without_time_stops_the_read_naming_its_line():
     text = ('<gpx version="1.0">\n<trk><trkseg>\n'
-            '<trkpt lat="45" lon="10"><time>2026-12-16T00:00:00Z</time><course>0</course></trkpt>\n'
+            '<trkpt lat="45" lon="10"><speed>1</speed><course>0</course></trkpt>\n'
             '</trkseg></trk></gpx>\n')
-    with pytest.raises(TrackError, match=r'^x\.gpx:3: trkpt without speed'):
+    with pytest.raises(TrackError, match=r'^x\.gpx:3: trkpt without time'):
         parse_track(text.encode(), 'x.gpx', 'gpx')
 
 

@@ -121,14 +121,17 @@ def write_csv(track: Track, path) -> None:
     path.write_text('\n'.join(rows) + '\n')
 
 
-def write_gpx(track: Track, path) -> None:
+def write_gpx(track: Track, path, velocity: bool = True, decimals: int = 12) -> None:
+    """The track as GPX 1.0; ``velocity`` False leaves out speed and course, as a phone does, and
+    ``decimals`` rounds the positions (in degrees)."""
     points = []
     for s in track.samples():
         when = _utc(s.stamp_ns).strftime('%Y-%m-%dT%H:%M:%S.%fZ')
         lat, lon = math.degrees(s.latitude_rad), math.degrees(s.longitude_rad)
-        points.append(f'      <trkpt lat="{lat:.12f}" lon="{lon:.12f}">'
-                      f'<time>{when}</time><course>{math.degrees(s.course_rad):.12f}</course>'
-                      f'<speed>{s.speed_mps:.12f}</speed></trkpt>')
+        over_ground = (f'<course>{math.degrees(s.course_rad):.12f}</course><speed>{s.speed_mps:.12f}</speed>'
+                       if velocity else '')
+        points.append(f'      <trkpt lat="{lat:.{decimals}f}" lon="{lon:.{decimals}f}">'
+                      f'<time>{when}</time>{over_ground}</trkpt>')
     path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n'
                     '<gpx version="1.0" creator="tests" xmlns="http://www.topografix.com/GPX/1/0">\n'
                     '  <trk><trkseg>\n' + '\n'.join(points) + '\n  </trkseg></trk>\n</gpx>\n')
