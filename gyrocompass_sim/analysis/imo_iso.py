@@ -267,6 +267,7 @@ def settled_time(t_s: np.ndarray, error_rad: np.ndarray,
 
 
 def _settling_row(t_s, switch_on_s, settled_s, criteria) -> ReportRow:
+    """IMO A.424 4.1.1: settled within 6 h of switch-on, settled as ISO 22090-1 3.10 defines it."""
     limit = criteria.settling_time_s
     row = dict(name='settling_time', unit='s', limit=limit, relation='<=')
     if not math.isfinite(switch_on_s):
@@ -309,8 +310,8 @@ def _settle_point_rows(t_s, error_rad, latitude_rad, settled_s, criteria) -> lis
 
 def _error_after_row(trace: CompassTrace, name: str, events: Sequence[Manoeuvre],
                      limit_deg: float, criteria: Criteria) -> ReportRow:
-    """Max |residual error| from the end of each manoeuvre to the start of the next one (any
-    kind) or the end of the trace; the worst over ``events``. A window shorter than
+    """IMO A.424 4.2.3: max |residual error| from the end of each manoeuvre to the start of the
+    next one (any kind) or the end of the trace; the worst over ``events``. A window shorter than
     ``criteria.min_window_after_manoeuvre_s`` can only contribute a FAIL."""
     error_deg = np.degrees(np.abs(trace.residual_error_rad))
     starts = [m.start_s for m in trace.manoeuvres]
@@ -368,9 +369,10 @@ def _under_way_row(trace: CompassTrace, settled_s: float, criteria: Criteria) ->
 def evaluate(trace: CompassTrace, criteria: Criteria = Criteria()) -> tuple[ReportRow, ...]:
     """All the rows of the report, in a fixed order:
 
-    settling_time (s), settle_point_error (deg), settle_point_rms (deg),
-    residual_error_under_way (deg), error_after_180_course_change (deg),
-    error_after_speed_change (deg).
+    settling_time (s, IMO A.424 4.1.1 with ISO 22090-1 3.10), settle_point_error and
+    settle_point_rms (deg, IMO A.424 4.1.2 with ISO 22090-1 3.11), residual_error_under_way
+    (deg, IMO A.424 4.2), error_after_180_course_change and error_after_speed_change (deg,
+    IMO A.424 4.2.3).
     """
     t_s, error_rad, latitude_rad = _static_part(trace)
     settled_s = settled_time(t_s, error_rad, criteria) if t_s.size else math.nan

@@ -2,14 +2,14 @@
 
 Panels, each where its data is there:
 
-- the heading error (indicated - true) with the speed deviation alpha* of Koshlyakov (1962)
-  eq. (1.5) and the predicted decay envelope alpha*(t) +- A(t): A(t0) is the free-oscillation
+- the heading error (indicated - true) with the speed deviation alpha* of Koshlyakov (1962),
+  eq. (1.5), and the predicted decay envelope alpha*(t) +- A(t): A(t0) is the free-oscillation
   amplitude of the first sample, and A decays at each segment's slowest rate (the roots of
   (2.2), or the Floquet exponents on a turn); for the nonlinear model the predicted swing
-  +-alpha0 of the slow motion (Bashirov 1983, sec. 5) instead, as that model has no damping;
+  +-alpha0 of the slow motion (Bashirov (1983), sec. 5) instead, as that model has no damping;
 - the manoeuvre timeline: the segments shaded by kind, heading and speed (when the ship moves);
 - the tilts beta, gamma of the sensitive element;
-- on turns, the Floquet multipliers against the unit circle (Koshlyakov (1.7));
+- on turns, the Floquet multipliers against the unit circle (Koshlyakov (1962), eq. (1.7));
 - for the nonlinear model, the phase portrait (phi1, n) over the level curves of the first
   integral (4.8), as in Bashirov's Fig. 3, and the path of the spin axis on the unit sphere,
   as in Figs. 4-6.
@@ -133,7 +133,8 @@ class SegmentStability:
     def from_report(cls, report) -> 'SegmentStability':
         """From a :class:`gyrocompass_sim.stability.report.StabilityReport` (or a
         StabilityReport message): multipliers rho = exp(k T) from the exponents k, exactly
-        as the analysis forms them (Floquet exponents are log(rho) / T)."""
+        as the analysis forms them (Floquet exponents are log(rho) / T of the monodromy of
+        Koshlyakov (1962), eq. (1.7), over the turn's period T)."""
         verdict = getattr(report, 'verdict', None) or ('stable' if report.stable else 'unstable')
         if not report.periodic:
             return cls(int(report.segment_index), float(report.predicted_decay_rate), verdict)
@@ -230,7 +231,7 @@ def predicted_amplitude_rad(t_s, t0_s: float, amplitude0_rad: float, spans, stab
     """A(t) = A0 exp(-int_{t0}^{t} lambda(s) ds), rad, at times ``t_s`` (shape (n,)).
 
     lambda is each segment's slowest decay rate (piecewise constant over ``spans``, matched
-    to ``stability`` by segment index): the roots of Koshlyakov (1962) eq. (2.2), or the
+    to ``stability`` by segment index): the roots of Koshlyakov (1962), eq. (2.2), or the
     Floquet exponents on a turn. NaN before t0, and from the first segment without a rate on.
     """
     t = np.asarray(t_s, dtype=float)

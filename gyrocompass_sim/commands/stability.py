@@ -2,7 +2,7 @@
 
 The same report ``stability_node`` publishes (gyrocompass_sim.stability.report), for
 every segment of the scenario in the parameter file, at the segment's first instant:
-the frozen-time verdict (Koshlyakov 1962, (2.2)-(2.3): |Omega| < nu at every instant)
+the frozen-time verdict (Koshlyakov (1962), eqs. (2.2)-(2.3): |Omega| < nu at every instant)
 and, on a turn, the periodic one (Floquet multipliers of the monodromy over one
 period; the averaged exponents of (4.4)-(4.6)). The measured fields are NaN: there is
 no signal offline.
@@ -25,7 +25,7 @@ def register(subparsers) -> None:
     """Add the ``stability`` subcommand to the ``gyrocompass`` command line."""
     parser = subparsers.add_parser(
         'stability', help='frozen-time and Floquet stability of every segment of a scenario',
-        description='Frozen-time (Hurwitz, Koshlyakov (2.2)-(2.3)) and periodic (Floquet, averaged '
+        description='Frozen-time (Hurwitz, Koshlyakov (1962), eqs. (2.2)-(2.3)) and periodic (Floquet, averaged '
                     '(4.4)-(4.6)) stability of the gyrohorizon-compass on every segment of a scenario.',
         epilog='Exit status: 0 = every segment stable, 1 = a segment is not, 2 = bad input.')
     parser.add_argument('config', metavar='CONFIG.yaml', help="a parameter file (the gyrocompass_node's)")
@@ -74,7 +74,11 @@ COLUMNS = (
 
 
 def format_table(scenario, reports) -> str:
-    """One row per segment; ``-`` where a field does not apply. Rates in 1/s, times in s."""
+    """One row per segment; ``-`` where a field does not apply. Rates in 1/s, times in s.
+
+    The columns are Koshlyakov (1962), eqs. (2.2)-(2.3) at frozen time and the Floquet
+    exponents of (1.7) on a turn, beside the averaged ones of (4.4)-(4.6).
+    """
     header = ' '.join(format(name, spec) for name, spec in COLUMNS)
     lines = [header, '-' * len(header)]
     for planned, r in zip(scenario.route.planned, reports):

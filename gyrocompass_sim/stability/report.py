@@ -3,10 +3,10 @@
 Used by ``stability_node`` (live, from the message streams) and by ``gyrocompass
 stability`` (offline, for every segment of a scenario); no rclpy here.
 
-Two verdicts (Koshlyakov 1962):
+Two verdicts (Koshlyakov (1962), eqs. (2.2)-(2.4) and (4.4)-(4.6)):
 
 - frozen time: Omega held at each instant, the Hurwitz criterion of (2.2): stable
-  exactly when |Omega| < nu (2.3), with any dissipation;
+  exactly when |Omega| < nu (2.3), unstable when |Omega| > nu (2.4), with any dissipation;
 - periodic: on a turn Omega(t) is periodic, and the Floquet multipliers of the
   monodromy over one period decide. Averaging (4.4)-(4.6) predicts the motion to stay
   asymptotically stable even where |Omega(t)| > nu for part of the turn.
@@ -130,7 +130,8 @@ def _floats(values) -> tuple:
 @functools.lru_cache(maxsize=64)
 def turn_analysis(planned: PlannedSegment, nu_rad_s: float, damping: Damping,
                   earth: Earth = EARTH) -> stability_floquet.TurnAnalysis:
-    """The Floquet analysis of a turn, computed once per (segment, nu, damping, Earth)."""
+    """The Floquet analysis of a turn, computed once per (segment, nu, damping, Earth): the monodromy
+    of Koshlyakov (1962), eq. (1.7), over the turn's period, beside the averaging of eqs. (4.4)-(4.6)."""
     return stability_floquet.analyse_turn(planned, nu_rad_s, damping, earth)
 
 
@@ -147,7 +148,8 @@ class OmegaRange:
 
 
 def nonlinear_model_fields(model: str, scenario=None, latitude_rad: float = math.nan) -> dict:
-    """The Bashirov (1983) fields of the report, from physics.bashirov_periods.slow_motion_summary.
+    """The Bashirov (1983), sec. 5 fields of the report (the slow period by the quadrature (5.1) and
+    in closed form (5.19)-(5.20), the equilibria of (4.8)), from physics.bashirov_periods.slow_motion_summary.
 
     {} for the koshlyakov model, and when that module, or the scenario to read the
     gyro's parameters from, is not there. (The one place the nonlinear model enters
@@ -177,6 +179,9 @@ def build_report(*, model: str, segment_index: int, segment_kind: str, omega_rad
                  measured: OscillationEstimate | None = None, nonlinear: dict | None = None,
                  stamp_ns: int = 0, frame_id: str = '') -> StabilityReport:
     """The report of a segment at the instant where Omega = ``omega_rad_s``.
+
+    Frozen time: the roots and Hurwitz determinants of Koshlyakov (1962), eq. (2.2), the
+    margin nu - |Omega| of (2.3); on a turn the Floquet verdict of ``turn`` decides.
 
     Args:
         omega_range: |Omega| over the segment (for a cruise or accelerate segment; a
@@ -233,7 +238,8 @@ def build_report(*, model: str, segment_index: int, segment_kind: str, omega_rad
 def diagnostic_level(report: StabilityReport, warn_margin_ratio: float) -> tuple:
     """(level, message) by diagnostic_updater's conventions (STALE is the caller's: it knows the time).
 
-    ERROR: unstable. WARN: the frozen-time criterion fails somewhere on the segment
+    ERROR: unstable (Koshlyakov (1962), eq. (2.4), or a Floquet multiplier outside the
+    unit circle). WARN: the frozen-time criterion (2.3) fails somewhere on the segment
     though the periodic analysis is stable; or the margin nu - |Omega| is below
     ``warn_margin_ratio`` nu; or the motion is only neutrally stable (no dissipation).
     OK otherwise.
@@ -244,7 +250,7 @@ def diagnostic_level(report: StabilityReport, warn_margin_ratio: float) -> tuple
             return ERROR, (f'unstable: Floquet multiplier {max(report.floquet_multipliers_abs):.6g} > 1 '
                            f'on the {report.segment_kind} (segment {report.segment_index})')
         return ERROR, (f'unstable: |Omega| / nu = {report.max_omega_ratio:.3g} > 1 with dissipation '
-                       f'(Koshlyakov 2.4), segment {report.segment_index}')
+                       f'(Koshlyakov (1962), eq. (2.4)), segment {report.segment_index}')
     if report.verdict == NEUTRAL:
         return WARN, 'neutrally stable: no dissipation, oscillations do not decay'
     if report.periodic and not report.frozen_stable:
@@ -257,7 +263,8 @@ def diagnostic_level(report: StabilityReport, warn_margin_ratio: float) -> tuple
 
 
 def segment_omega_range(planned: PlannedSegment, horizon_s: float, earth: Earth = EARTH) -> OmegaRange:
-    """min and max |Omega| over the first ``horizon_s`` of a cruise or accelerate segment (closed-form latitude)."""
+    """min and max |Omega| of Koshlyakov (1962), eq. (1.5), over the first ``horizon_s`` of a cruise or
+    accelerate segment (closed-form latitude)."""
     length = min(planned.segment.duration_s, horizon_s)
     tau = np.linspace(0.0, length, SEGMENT_SAMPLES) if length > 0.0 else np.zeros(1)
     w = np.abs(segment_omega_rad_s(planned, tau, earth))
@@ -267,7 +274,8 @@ def segment_omega_range(planned: PlannedSegment, horizon_s: float, earth: Earth 
 def segment_report(planned: PlannedSegment, nu_rad_s: float, damping: Damping, model: str = 'koshlyakov',
                    horizon_s: float = math.inf, earth: Earth = EARTH,
                    nonlinear: dict | None = None) -> StabilityReport:
-    """The report of a planned segment, at its first instant (tau = 0).
+    """The report of a planned segment, at its first instant (tau = 0): Omega of Koshlyakov (1962),
+    eq. (1.5), judged by (2.2)-(2.4), and on a turn by the Floquet multipliers of (1.7).
 
     Args:
         horizon_s: how much of an open-ended segment the frozen-time fields cover (the

@@ -7,7 +7,7 @@ is asked for (then :mod:`gyrocompass_sim.bag.batch` writes it, as ``gyrocompass 
 The row of a point, by column (SI units; the degrees of the report at its boundary):
 
 ``stability.*``, over the segments of the scenario (gyrocompass_sim.stability.report,
-each segment's report at its first instant, Koshlyakov 1962):
+each segment's report at its first instant, Koshlyakov (1962), eqs. (2.2)-(2.4)):
 
 - ``verdict``, ``frozen_verdict``: the worst over the segments (unstable > neutral >
   stable); ``verdict`` is the periodic one on a turn, the frozen-time one elsewhere;
@@ -19,7 +19,7 @@ each segment's report at its first instant, Koshlyakov 1962):
 - ``decay_rate_min_per_s``: the slowest predicted decay rate over the segments;
 - ``worst_segment``: the segment with the worst verdict (then the largest |Omega| / nu).
 
-``report.*``, from a batch run (gyrocompass_sim.analysis.imo_iso, IMO A.424 / ISO 22090-1):
+``report.*``, from a batch run (gyrocompass_sim.analysis.imo_iso, IMO A.424 4.1-4.2 / ISO 22090-1 3.10-3.11):
 ``settling_time_s`` (inf: never settled though the run covers the 6 h allowed; NaN:
 the run is too short to say), ``settle_point_error_deg``, ``settle_point_rms_deg``,
 ``error_after_180_course_change_deg``, ``error_after_speed_change_deg``,
@@ -133,7 +133,8 @@ def evaluate_point(values: dict, config_hash: str, compute, bag_root: str | None
 
 
 def stability_metrics(scenario) -> dict:
-    """The ``stability.*`` columns (module docstring) from scenario_reports."""
+    """The ``stability.*`` columns (module docstring) from scenario_reports: Koshlyakov (1962),
+    eqs. (2.2)-(2.4) at frozen time, the Floquet multipliers of (1.7) on the turns."""
     from gyrocompass_sim.stability.report import scenario_reports
 
     reports = scenario_reports(scenario)
@@ -190,7 +191,10 @@ def compass_trace(scenario, heading: str = 'published'):
 
 
 def max_error_after_manoeuvres_deg(trace) -> float:
-    """max |residual error| from the end of each manoeuvre to the next one's start (or the end), deg; NaN if none."""
+    """max |residual error| from the end of each manoeuvre to the next one's start (or the end), deg; NaN if none.
+
+    The quantity IMO A.424 4.2.3 limits after a course or speed change, taken over every manoeuvre.
+    """
     if not trace.manoeuvres:
         return math.nan
     after = np.zeros(trace.t_s.shape, dtype=bool)
@@ -203,7 +207,8 @@ def max_error_after_manoeuvres_deg(trace) -> float:
 
 
 def report_metrics(scenario, heading: str = 'published') -> dict:
-    """The ``report.*`` columns (module docstring) of a batch run of ``scenario``."""
+    """The ``report.*`` columns (module docstring) of a batch run of ``scenario``: the checks of
+    IMO A.424 4.1-4.2 and ISO 22090-1 3.10-3.11 (:func:`gyrocompass_sim.analysis.imo_iso.evaluate`)."""
     from gyrocompass_sim.analysis import imo_iso
 
     trace = compass_trace(scenario, heading)
