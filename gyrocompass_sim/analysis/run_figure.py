@@ -49,6 +49,8 @@ FLOQUET_PANEL = 'Floquet multipliers'
 STABILITY_TABLE_PANEL = 'stability table'
 PHASE_PANEL = 'phase portrait'
 SPHERE_PANEL = 'spin axis on the sphere'
+# The unit of the rate of turn is the one of the turns' labels (+1°/s).
+RATE_OF_TURN_LABEL = 'rate of turn (deg/s)'
 
 
 # --------------------------------------------------------------------------------------
@@ -89,11 +91,13 @@ class StateSeries:
 @dataclass(frozen=True)
 class MotionSeries:
     """``/ship/motion`` as arrays of shape (n,), in time order: t_s (s, since the start of
-    the run), heading_rad (true, clockwise from north), speed_mps."""
+    the run), heading_rad (true, clockwise from north), speed_mps, rate_of_turn_rad_s
+    (positive to starboard; None: not read)."""
 
     t_s: np.ndarray
     heading_rad: np.ndarray
     speed_mps: np.ndarray
+    rate_of_turn_rad_s: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -171,8 +175,10 @@ class SlowMotionField:
 
 @dataclass(frozen=True)
 class RunFigureData:
-    """Everything the figure shows. ``title`` names the run (bag, configuration hash);
-    ``subtitle`` the scenario's key parameters; ``notes`` what could not be drawn and why."""
+    """Everything the figure shows. ``title`` names the run (bag, configuration hash, or the
+    track it followed); ``subtitle`` the scenario's key parameters; ``notes`` what could not be
+    drawn and why; ``track`` the name of the track file a followed run was made from ('' for a
+    scripted run), whose measured rate of turn the manoeuvre timeline then draws."""
 
     title: str
     subtitle: str
@@ -182,6 +188,7 @@ class RunFigureData:
     stability: tuple = ()
     slow_motion: SlowMotionField | None = None
     notes: tuple = ()
+    track: str = ''
 
     @property
     def nonlinear(self) -> bool:
@@ -344,9 +351,10 @@ def describe_scenario(scenario, name: str, config_hash: str, shown_spans=()) -> 
 
 
 def describe_trace(state: StateSeries, motion: MotionSeries | None, spans, name: str,
-                   latitude_rad: float) -> tuple[str, str]:
-    """(title, subtitle) of a run whose bag holds no configuration: from the streams alone."""
-    title = f'{name} — no configuration recorded'
+                   latitude_rad: float, track: str = '') -> tuple[str, str]:
+    """(title, subtitle) of a run from the streams alone: one whose bag holds no configuration,
+    or one that followed the track file ``track`` (the title names it)."""
+    title = f'{name} — track {track}' if track else f'{name} — no configuration recorded'
     parts = [f'model {state.model}', f'start at {_latitude(latitude_rad)}']
     if motion is not None and motion.t_s.size:
         parts.append(f'{motion.speed_mps[0] / KNOT_MPS:.3g} kn, heading {math.degrees(motion.heading_rad[0]):.0f}°')
@@ -511,6 +519,16 @@ def _timeline_panel(ax, data: RunFigureData, scale) -> None:
     speed_ax.set_ylabel('speed over ground (kn)')
     top = float(np.nanmax(motion.speed_mps)) / KNOT_MPS
     speed_ax.set_ylim(0.0, max(1.0, 1.15 * top))
+    rate = motion.rate_of_turn_rad_s
+    if data.track and rate is not None and np.isfinite(rate).any():
+        # A track's turns are where its measured rate is, not scripted segments: draw the rate.
+        rate_ax = ax.twinx()
+        rate_ax.spines['right'].set_position(('axes', 1.06))
+        rate_dps = np.degrees(rate)
+        lines += rate_ax.plot(t, rate_dps, color='C4', lw=1.0, label=f'{RATE_OF_TURN_LABEL}, + starboard')
+        rate_ax.set_ylabel(RATE_OF_TURN_LABEL)
+        peak = max(float(np.nanmax(np.abs(rate_dps))), 0.01)
+        rate_ax.set_ylim(-1.15 * peak, 1.15 * peak)
     kinds = [k for k in KIND_COLOURS if any(s.kind == k for s in data.spans)]
     handles = lines + [Patch(color=KIND_COLOURS[k], alpha=0.5, label=f'{k} segment') for k in kinds]
     ax.legend(handles=handles, loc='upper right', fontsize=9, framealpha=0.85)

@@ -6,7 +6,9 @@ manoeuvre timeline; the ``gyrocompass_sim.config`` metadata record (the scenario
 parameters) adds the exact segments, the Floquet multipliers of the turns
 (:mod:`gyrocompass_sim.stability.report`) and, for the nonlinear model, the level curves of
 Bashirov's first integral (4.8). Without the record the decay rates come from the roots of
-Koshlyakov's (2.2) at each segment's mean Omega, as recorded in the state.
+Koshlyakov's (2.2) at each segment's mean Omega, as recorded in the state. A run that
+followed a track (``gyrocompass run --track``) is titled by the track file its
+``gyrocompass_sim.track`` record names, and its manoeuvre panel adds the measured rate of turn.
 
 Time is simulation time since switch-on: the header stamps less the epoch of the
 ``gyrocompass_sim.run`` record (else less sequence / rate, else less the first stamp).
@@ -238,6 +240,7 @@ def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
         except (ValueError, BagError) as error:
             notes.append(f'the {CONFIG_RECORD_NAME} record is not JSON ({one_line(error)})')
     scenario = _scenario(config, notes)
+    track = _track_name(config, records)
     try:
         state, state_ns = _in_stamp_order(messages[STATE_TOPIC], STATE_TOPIC)
         motion, motion_ns = (_in_stamp_order(messages[MOTION_TOPIC], MOTION_TOPIC) if messages[MOTION_TOPIC]
@@ -248,7 +251,8 @@ def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
         motion_series, spans = None, ()
         if motion:
             motion_t = (motion_ns - epoch_ns) * 1e-9
-            motion_series = run_figure.MotionSeries(motion_t, _field(motion, 'heading'), _field(motion, 'speed'))
+            motion_series = run_figure.MotionSeries(motion_t, _field(motion, 'heading'), _field(motion, 'speed'),
+                                                    _field(motion, 'rate_of_turn'))
             spans = run_figure.segment_spans(motion_t, np.array([m.segment_index for m in motion]),
                                        [m.segment_kind for m in motion], motion_series.speed_mps,
                                        _field(motion, 'rate_of_turn'))
@@ -272,10 +276,20 @@ def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
         title, subtitle = run_figure.describe_scenario(scenario, name, config_hash, spans)
     else:
         latitude = motion[0].latitude if motion else math.nan
-        title, subtitle = run_figure.describe_trace(series, motion_series, spans, name, latitude)
+        title, subtitle = run_figure.describe_trace(series, motion_series, spans, name, latitude, track)
     return run_figure.RunFigureData(title=title, subtitle=subtitle, state=series, motion=motion_series,
                               spans=tuple(spans), stability=tuple(stability), slow_motion=slow_motion,
-                              notes=tuple(notes))
+                              notes=tuple(notes), track=track)
+
+
+def _track_name(config: dict | None, records: dict) -> str:
+    """The name of the track file a followed run was made from (its bag's track record); '' if none."""
+    from gyrocompass_sim.sim.records import TRACK_RECORD_NAME
+
+    record = records.get(TRACK_RECORD_NAME)
+    if config is None or config.get('motion.source', 'scripted') == 'scripted' or not isinstance(record, dict):
+        return ''
+    return str(record.get('name') or 'an unnamed track')
 
 
 def _state_series(state: list, t_s):

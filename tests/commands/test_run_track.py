@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gyrocompass_sim.bag.reader import BagReader
@@ -120,6 +121,37 @@ def test_plot_of_a_track_bag_takes_its_segments_from_the_stream(track_bag, tmp_p
     assert cli.main(['plot', str(track_bag), '-o', str(out)]) == 0
     assert out.stat().st_size > 0
     assert 'the run followed measured motion: segments from /ship/motion' in capsys.readouterr().err
+
+
+def test_plot_of_a_track_bag_names_the_track_and_draws_its_rate_of_turn_in_deg_per_s(track_bag):
+    from gyrocompass_sim.analysis import run_figure
+    from gyrocompass_sim.commands import plot
+
+    data = plot.load_run(track_bag)
+    assert data.title == 'voyage — track voyage.nmea'
+    figure = run_figure.build_figure(data)
+    assert figure.get_suptitle().startswith('voyage — track voyage.nmea\n')
+    timeline = next(ax for ax in figure.axes if ax.get_label() == run_figure.TIMELINE_PANEL)
+    rate_axes = [ax for ax in figure.axes if ax.get_ylabel().startswith('rate of turn')]
+    assert [ax.get_ylabel() for ax in rate_axes] == ['rate of turn (deg/s)']
+    (line,) = rate_axes[0].get_lines()
+    # The curve is the recorded rate in deg/s: the 90 deg starboard turn at 1 deg/s peaks there.
+    assert np.degrees(np.nanmax(data.motion.rate_of_turn_rad_s)) == pytest.approx(1.0, abs=0.05)
+    assert np.allclose(line.get_ydata(), np.degrees(data.motion.rate_of_turn_rad_s))
+    assert rate_axes[0].get_shared_x_axes().joined(rate_axes[0], timeline)
+
+
+def test_plot_of_a_scripted_bag_draws_no_rate_of_turn_and_names_its_configuration(tmp_path):
+    from gyrocompass_sim.analysis import run_figure
+    from gyrocompass_sim.bag.batch import run_to_bag
+    from gyrocompass_sim.commands import plot
+
+    scenario = load_scenario(CONFIG / 'port_circulation_1dps.yaml', {'duration_s': 900.0, 'publish_rate_hz': 1.0})
+    run_to_bag(scenario, tmp_path / 'turn', 0)
+    data = plot.load_run(tmp_path / 'turn')
+    assert data.track == '' and 'configuration' in data.title
+    figure = run_figure.build_figure(data)
+    assert not [ax for ax in figure.axes if ax.get_ylabel().startswith('rate of turn')]
 
 
 def _errors_and_status(bag_dir: Path) -> tuple:
