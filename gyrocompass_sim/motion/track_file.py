@@ -5,7 +5,8 @@
 - ``.csv``: a header naming the columns ``time``, ``latitude_deg``, ``longitude_deg``,
   ``speed_kn``, ``course_deg`` and optionally ``heading_deg``; ``time`` is seconds since
   the Unix epoch or ISO 8601 with a zone (``2026-12-16T18:00:00Z``).
-- ``.gpx``: ``trkpt`` elements with ``lat``, ``lon`` and ``<time>``; the GPX 1.0 ``<speed>``
+- ``.gpx``: ``trkpt`` elements with ``lat``, ``lon`` and ``<time>`` (UTC, as the GPX schema
+  says, also where the ``Z`` is left out); the GPX 1.0 ``<speed>``
   (m/s) and ``<course>`` (deg) children, and ``<heading>`` (deg), are optional, in any
   namespace (so also a GPX 1.1 extension's). A point without speed or course, as phones and
   chart plotters write them, gets the velocity over ground of :func:`ground_velocity`: central
@@ -97,7 +98,8 @@ def read_nmea_log(data: bytes, path: str) -> tuple:
     return samples, rejections
 
 
-def _csv_time_ns(text: str) -> int:
+def _csv_time_ns(text: str, zone_default: datetime.tzinfo | None = None) -> int:
+    """ns since the Unix epoch of seconds or ISO 8601; a time without a zone takes ``zone_default``, or is refused."""
     try:
         return round(float(text) * 1e9)
     except ValueError:
@@ -106,6 +108,8 @@ def _csv_time_ns(text: str) -> int:
         stamp = datetime.datetime.fromisoformat(text.replace('Z', '+00:00'))
     except ValueError:
         raise ValueError(f'time {text!r} is neither seconds nor ISO 8601') from None
+    if stamp.tzinfo is None and zone_default is not None:
+        stamp = stamp.replace(tzinfo=zone_default)
     if stamp.tzinfo is None:
         raise ValueError(f'time {text!r} has no time zone')
     since = stamp - datetime.datetime(1970, 1, 1, tzinfo=datetime.timezone.utc)
@@ -191,7 +195,8 @@ def _gpx_point(path: str, point: dict) -> tuple:
     if missing:
         raise TrackError(f'{path}:{line}: trkpt without ' + ', '.join(missing))
     try:
-        stamp = _csv_time_ns(point['time'])
+        # GPX times are UTC by the schema (xsd:dateTime, "not local time"), with or without the Z.
+        stamp = _csv_time_ns(point['time'], datetime.timezone.utc)
         lat, lon, speed, course, heading = (float(point[k]) if point.get(k) else math.nan
                                             for k in ('lat', 'lon', 'speed', 'course', 'heading'))
     except ValueError as err:

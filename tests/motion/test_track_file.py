@@ -89,6 +89,17 @@ def test_a_gpx_point_without_time_stops_the_read_naming_its_line():
         parse_track(text.encode(), 'x.gpx', 'gpx')
 
 
+@pytest.mark.parametrize('stamp', ['2026-12-16T00:00:01Z', '2026-12-16T00:00:01', '2026-12-16T01:00:01+01:00'],
+                         ids=['utc', 'no-zone', 'offset'])
+def test_a_gpx_time_is_utc_also_without_its_z(stamp):
+    text = ('<gpx version="1.0"><trk><trkseg>'
+            '<trkpt lat="45" lon="10"><time>2026-12-16T00:00:00Z</time><speed>0</speed></trkpt>'
+            f'<trkpt lat="45" lon="10"><time>{stamp}</time><speed>0</speed></trkpt>'
+            '</trkseg></trk></gpx>')
+    track = parse_track(text.encode(), 'x.gpx', 'gpx').track
+    assert track.stamp_ns.tolist() == [EPOCH_NS, EPOCH_NS + S]
+
+
 def test_malformed_gpx_names_the_line():
     with pytest.raises(TrackError, match=r'^x\.gpx:2: not well-formed XML'):
         parse_track(b'<gpx>\n<trk></gpx>\n', 'x.gpx', 'gpx')
