@@ -1,4 +1,4 @@
-"""``gyrocompass plot BAG [-o FILE.png]``: the figure of a recorded run (or of a sweep).
+"""``gyrocompass plot BAG [-o FILE.png] [--compass NS]``: the figure of a recorded run (or of a sweep).
 
 BAG is a rosbag2 MCAP directory or one ``.mcap`` file (``gyrocompass run``, the recorder).
 It needs ``/gyrocompass/state`` (GyroState); ``/ship/motion`` (ShipMotion) adds the
@@ -9,6 +9,10 @@ Bashirov's first integral (4.8). Without the record the decay rates come from th
 Koshlyakov's (2.2) at each segment's mean Omega, as recorded in the state. A run that
 followed a track (``gyrocompass run --track``) is titled by the track file its
 ``gyrocompass_sim.track`` record names, and its manoeuvre panel adds the measured rate of turn.
+
+``--compass NS`` draws the compass whose nodes ran in namespace NS of a bag that holds more
+than one (its ``NS/gyrocompass/state`` and its configuration record), on the one ship's
+``/ship/motion``; the default is the root's.
 
 Time is simulation time since switch-on: the header stamps less the epoch of the
 ``gyrocompass_sim.run`` record (else less sequence / rate, else less the first stamp).
@@ -64,6 +68,9 @@ def register(subparsers) -> None:
     parser.add_argument('-o', '--output', metavar='FILE.png',
                         help='the image to write; its suffix chooses png, svg or pdf '
                              '(default: BAG.png beside BAG)')
+    from gyrocompass_sim.commands.report import add_compass_argument
+
+    add_compass_argument(parser)
     parser.set_defaults(func=run)
 
 
@@ -79,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
             return 0
         from gyrocompass_sim.analysis import run_figure
 
-        data = load_run(path)
+        data = load_run(path, namespace=getattr(args, 'compass', topics.ROOT_NAMESPACE))
         for note in data.notes:
             print(f'{PROG}: note: {note}', file=sys.stderr)
         figure = run_figure.build_figure(data)
@@ -218,31 +225,36 @@ def _scenario(config: dict | None, notes: list):
         return None
 
 
-def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
-    """The :class:`gyrocompass_sim.analysis.run_figure.RunFigureData` of the run recorded in ``bag``, from
-    at most about ``max_messages`` of each topic (:func:`read_bag`)."""
+def load_run(bag: Path, max_messages: int = MAX_MESSAGES, namespace: str = topics.ROOT_NAMESPACE):
+    """The :class:`gyrocompass_sim.analysis.run_figure.RunFigureData` of the compass in ``namespace``
+    recorded in ``bag``, from at most about ``max_messages`` of each topic (:func:`read_bag`)."""
     import numpy as np
 
     from gyrocompass_sim.analysis import run_figure
     from gyrocompass_sim.bag.errors import BagError
     from gyrocompass_sim.bag.batch import recorded_epoch_ns
-    from gyrocompass_sim.sim.records import CONFIG_RECORD_NAME, RUN_RECORD_NAME
+    from gyrocompass_sim.sim.records import RUN_RECORD_NAME, config_record_name
     from gyrocompass_sim.bag.writer import decode_config
 
-    messages, records = read_bag(bag, (STATE_TOPIC, MOTION_TOPIC), max_messages)
-    if not messages[STATE_TOPIC]:
-        raise PlotInputError(f'{bag}: no messages on {STATE_TOPIC}: not a gyrocompass recording')
+    try:
+        state_topic = topics.compass_topics(namespace).state
+    except ValueError as error:
+        raise PlotInputError(f'--compass: {one_line(error)}') from None
+    messages, records = read_bag(bag, (state_topic, MOTION_TOPIC), max_messages)
+    if not messages[state_topic]:
+        raise PlotInputError(f'{bag}: no messages on {state_topic}: not a gyrocompass recording')
     notes = []
     config = None
-    if CONFIG_RECORD_NAME in records:
+    config_record = config_record_name(namespace)
+    if config_record in records:
         try:
-            config = decode_config(records[CONFIG_RECORD_NAME])
+            config = decode_config(records[config_record])
         except (ValueError, BagError) as error:
-            notes.append(f'the {CONFIG_RECORD_NAME} record is not JSON ({one_line(error)})')
+            notes.append(f'the {config_record} record is not JSON ({one_line(error)})')
     scenario = _scenario(config, notes)
     track = _track_name(config, records)
     try:
-        state, state_ns = _in_stamp_order(messages[STATE_TOPIC], STATE_TOPIC)
+        state, state_ns = _in_stamp_order(messages[state_topic], state_topic)
         motion, motion_ns = (_in_stamp_order(messages[MOTION_TOPIC], MOTION_TOPIC) if messages[MOTION_TOPIC]
                              else ([], np.zeros(0, dtype=np.int64)))
         epoch_ns = recorded_epoch_ns(records, int(state_ns[0]), int(state[0].sequence),
@@ -259,7 +271,7 @@ def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
         else:
             notes.append(f'no messages on {MOTION_TOPIC}: no manoeuvre timeline')
     except (AttributeError, TypeError) as error:
-        raise PlotInputError(f'{bag}: {STATE_TOPIC} or {MOTION_TOPIC} is not of the expected type '
+        raise PlotInputError(f'{bag}: {state_topic} or {MOTION_TOPIC} is not of the expected type '
                              f'({one_line(error)})') from None
     if scenario is not None:
         spans = _planned_spans(scenario, float(series.t_s[0]), float(series.t_s[-1]))
@@ -272,7 +284,9 @@ def load_run(bag: Path, max_messages: int = MAX_MESSAGES):
         slow_motion = _slow_motion(scenario, latitude, series, notes)
     name = bag.stem if bag.is_file() else (bag.resolve().name or str(bag))
     if scenario is not None:
-        config_hash = records.get(RUN_RECORD_NAME, {}).get('config_hash') or scenario.config_hash()
+        # The run record is the root compass's: another compass is named by its own configuration.
+        run_record = records.get(RUN_RECORD_NAME, {}) if namespace == topics.ROOT_NAMESPACE else {}
+        config_hash = run_record.get('config_hash') or scenario.config_hash()
         title, subtitle = run_figure.describe_scenario(scenario, name, config_hash, spans)
     else:
         latitude = motion[0].latitude if motion else math.nan

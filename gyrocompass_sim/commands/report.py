@@ -1,4 +1,4 @@
-"""``gyrocompass report BAG [--json]``: the IMO A.424 / ISO 22090-1 checks on a recorded run.
+"""``gyrocompass report BAG [--json] [--compass NS]``: the IMO A.424 / ISO 22090-1 checks on a recorded run.
 
 Reads ``/gyrocompass/state`` (GyroState: ``header.stamp``, ``sequence``, ``true_heading``,
 ``residual_error``, ``corrector_mode``), ``/gyrocompass/heading`` (the published readings, with
@@ -10,7 +10,9 @@ from an MCAP bag, and prints the rows of :func:`gyrocompass_sim.analysis.imo_iso
 Nothing is subtracted from the published heading: the compass's own corrector did that, as
 on a bridge. Time is the messages' ``header.stamp`` (simulation time). The latitude and
 speed are interpolated from the motion stream to the state's stamps; the manoeuvres are
-found on the motion stream's own stamps.
+found on the motion stream's own stamps. ``--compass NS`` judges the compass whose nodes ran in
+namespace NS of a bag that holds more than one (``/gyro2``: ``/gyro2/gyrocompass/state`` and
+``/gyro2/gyrocompass/heading``), on the one ship's ``/ship/motion``; the default is the root's.
 
 The bag is read through :class:`gyrocompass_sim.bag.reader.BagReader`, which verifies it as
 ``gyrocompass check`` does before anything is reported: a damaged file (a CRC), a
@@ -60,7 +62,24 @@ def register(subparsers) -> None:
                         help='a rosbag2 directory (metadata.yaml and *.mcap) or one .mcap file')
     parser.add_argument('--json', action='store_true',
                         help='print {"rows": [{"name", "value", "unit", "limit", "passed"}]}')
+    add_compass_argument(parser)
     parser.set_defaults(func=run)
+
+
+def add_compass_argument(parser) -> None:
+    """The ``--compass NS`` option of ``report`` and ``plot``."""
+    parser.add_argument('--compass', metavar='NS', default=topics.ROOT_NAMESPACE,
+                        help='the namespace of the compass to read in a bag of several (default: '
+                             f'{topics.ROOT_NAMESPACE}, the root compass)')
+
+
+def compass_topics(namespace: str):
+    """:func:`gyrocompass_sim.sim.topics.compass_topics` of ``--compass``; a ValueError (bad
+    namespace) is bad input, its text the one line."""
+    try:
+        return topics.compass_topics(namespace)
+    except ValueError as error:
+        raise BagInputError(f'--compass: {one_line(error)}') from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from gyrocompass_sim.analysis import imo_iso
 
     try:
-        trace, corrector = read_trace(Path(args.bag))
+        trace, corrector = read_trace(Path(args.bag), args.compass)
         rows = imo_iso.evaluate(trace)
     except BagInputError as error:
         print(f'{_PROG}: error: {error}', file=sys.stderr)
@@ -83,14 +102,15 @@ def run(args: argparse.Namespace) -> int:
     return 1 if any(row.passed is False for row in rows) else 0
 
 
-def read_messages(bag: Path) -> dict[str, list]:
-    """The decoded messages of STATE_TOPIC, MOTION_TOPIC and HEADING_TOPIC, per topic, in log
-    order, read through :class:`gyrocompass_sim.bag.reader.BagReader` (which refuses a
-    damaged or inconsistent bag); a topic the bag lacks has no messages."""
+def read_messages(bag: Path, names=topics.ROOT) -> dict[str, list]:
+    """The decoded messages of the state, motion and heading topics of ``names`` (a
+    :class:`gyrocompass_sim.sim.topics.CompassTopics`), per topic, in log order, read through
+    :class:`gyrocompass_sim.bag.reader.BagReader` (which refuses a damaged or inconsistent
+    bag); a topic the bag lacks has no messages."""
     from gyrocompass_sim.bag.errors import BagError
     from gyrocompass_sim.bag.reader import BagReader
 
-    messages: dict[str, list] = {STATE_TOPIC: [], MOTION_TOPIC: [], HEADING_TOPIC: []}
+    messages: dict[str, list] = {names.state: [], MOTION_TOPIC: [], names.heading: []}
     try:
         with BagReader(bag) as reader:
             present = [topic for topic in messages if topic in reader.topics]
@@ -115,21 +135,23 @@ def _stamps_s(messages: list, topic: str):
     return stamp_ns[order] * 1e-9, order
 
 
-def read_trace(bag: Path):
-    """(:class:`gyrocompass_sim.analysis.imo_iso.CompassTrace`, the corrector's modes) recorded in ``bag``."""
+def read_trace(bag: Path, namespace: str = topics.ROOT_NAMESPACE):
+    """(:class:`gyrocompass_sim.analysis.imo_iso.CompassTrace`, the corrector's modes) of the
+    compass in ``namespace`` recorded in ``bag``."""
     import numpy as np
 
     from gyrocompass_sim.analysis import imo_iso
     from gyrocompass_sim.physics.angles import wrap_pi
 
-    messages = read_messages(bag)
-    for topic in (STATE_TOPIC, MOTION_TOPIC):
+    names = compass_topics(namespace)
+    messages = read_messages(bag, names)
+    for topic in (names.state, MOTION_TOPIC):
         if not messages[topic]:
             raise BagInputError(f'{bag}: no messages on {topic}')
-    state = messages[STATE_TOPIC]
+    state = messages[names.state]
     motion = messages[MOTION_TOPIC]
     try:
-        t_s, order = _stamps_s(state, STATE_TOPIC)
+        t_s, order = _stamps_s(state, names.state)
         state = [state[i] for i in order]
         motion_t_s, order = _stamps_s(motion, MOTION_TOPIC)
         motion = [motion[i] for i in order]
@@ -140,7 +162,7 @@ def read_trace(bag: Path):
         latitude_rad = np.interp(t_s, motion_t_s, np.array([m.latitude for m in motion]))
         heading_error_rad = np.array([m.residual_error for m in state])
         readings = {stamp_to_ns(m.header.stamp): m.heading
-                    for m in messages[HEADING_TOPIC]}
+                    for m in messages[names.heading]}
         if readings:
             reading = np.array([readings.get(stamp_to_ns(m.header.stamp), np.nan)
                                 for m in state])

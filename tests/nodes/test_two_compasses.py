@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
@@ -156,3 +157,50 @@ def test_the_two_compass_bag_replays_both_compasses(two_compass_bag):
         # Each payload as recorded, up to the zeros DDS pads it with to a multiple of 4 bytes.
         assert [d[:len(r)] for d, r in zip(received[topic], recorded[topic])] == recorded[topic], topic
         assert len(received[topic]) == len(recorded[topic]), topic
+
+
+@pytest.mark.parametrize('namespace', ['/', SECOND], ids=['root', 'second'])
+def test_report_and_plot_read_the_compass_that_compass_names(two_compass_bag, namespace):
+    """The root compass was switched on true, the second OFFSET_DEG off: each command reads the one it is given."""
+    from gyrocompass_sim.commands import plot, report
+    from gyrocompass_sim.sim.scenario import scenario_from_parameters
+
+    bag, _ = two_compass_bag
+    trace, _ = report.read_trace(bag, namespace)
+    data = plot.load_run(bag, namespace=namespace)
+    with BagReader(bag) as reader:
+        config = reader.configs[namespace]
+    offset = config['gyro.initial_azimuth_error_deg']
+    assert offset == (OFFSET_DEG if namespace == SECOND else 0.0)
+    # The swing from the switch-on offset decays as cos(nu t) >= 0.98 over the 120 s (no noise configured).
+    for error_rad in (trace.heading_error_rad, data.state.heading_error_rad):
+        error_deg = np.degrees(error_rad)
+        assert np.all(error_deg <= offset + 1e-6) and np.all(error_deg >= 0.98 * offset - 1e-6)
+    assert scenario_from_parameters(config).config_hash()[:12] in data.title
+
+
+INVALID_NAMESPACE = "--compass: namespace 'gyro2' is not a valid ROS namespace"
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['report', '{bag}', '--compass', '/gyro3'], 'no messages on /gyro3/gyrocompass/state'),
+    (['plot', '{bag}', '--compass', '/gyro3', '-o', '{out}'], 'no messages on /gyro3/gyrocompass/state'),
+    (['report', '{bag}', '--compass', 'gyro2'], INVALID_NAMESPACE),
+    (['plot', '{bag}', '--compass', 'gyro2', '-o', '{out}'], INVALID_NAMESPACE),
+], ids=['report-absent', 'plot-absent', 'report-invalid', 'plot-invalid'])
+def test_a_compass_the_bag_lacks_is_one_line_and_exit_2(two_compass_bag, tmp_path, capsys, argv, message):
+    from gyrocompass_sim.commands import cli
+
+    bag, _ = two_compass_bag
+    status = cli.main([a.format(bag=bag, out=tmp_path / 'x.png') for a in argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and message in err[0], err
+
+
+def test_plot_of_the_second_compass_writes_its_figure(two_compass_bag, tmp_path, capsys):
+    from gyrocompass_sim.commands import cli
+
+    bag, _ = two_compass_bag
+    out = tmp_path / 'second.png'
+    assert cli.main(['plot', str(bag), '--compass', SECOND, '-o', str(out)]) == 0
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
