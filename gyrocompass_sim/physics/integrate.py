@@ -75,6 +75,14 @@ STATUS_MESSAGES = {
 # --------------------------------------------------------------------------------------
 
 @register_jitable
+def _full_terms(alpha, beta, par):
+    """(h, C, I1, I2, I3, A1, A2, A3, G, u2, u3) of :data:`FULL_PARAMETERS`, then sin and cos of
+    alpha and of beta: what both (2.3) and (2.4) start from."""
+    return (par[0], par[1], par[2], par[3], par[4], par[5], par[6], par[7], par[8], par[9], par[10],
+            np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta))
+
+
+@register_jitable
 def hamiltonian_full(alpha, beta, p_alpha, p_beta, par):
     """Hamiltonian H of Bashirov (1983), eq. (2.3), J.
 
@@ -85,21 +93,7 @@ def hamiltonian_full(alpha, beta, p_alpha, p_beta, par):
         p_alpha, p_beta: kg m^2/s, scalars or arrays of that shape.
         par: the parameter vector, as :data:`FULL_PARAMETERS`.
     """
-    h = par[0]
-    C = par[1]
-    I1 = par[2]
-    I2 = par[3]
-    I3 = par[4]
-    A1 = par[5]
-    A2 = par[6]
-    A3 = par[7]
-    G = par[8]
-    u2 = par[9]
-    u3 = par[10]
-    sa = np.sin(alpha)
-    ca = np.cos(alpha)
-    s = np.sin(beta)
-    c = np.cos(beta)
+    h, C, I1, I2, I3, A1, A2, A3, G, u2, u3, sa, ca, s, c = _full_terms(alpha, beta, par)
     B = A3 + I2 * s * s + I3 * c * c
     Bp = 2.0 * (I2 - I3) * s * c
     w = p_alpha - h * s
@@ -119,20 +113,7 @@ def eom_full(alpha, beta, p_alpha, p_beta, par):
     tests check them against finite differences of :func:`hamiltonian_full` and against
     the Lagrangian form (1.4).
     """
-    h = par[0]
-    I1 = par[2]
-    I2 = par[3]
-    I3 = par[4]
-    A1 = par[5]
-    A2 = par[6]
-    A3 = par[7]
-    G = par[8]
-    u2 = par[9]
-    u3 = par[10]
-    sa = np.sin(alpha)
-    ca = np.cos(alpha)
-    s = np.sin(beta)
-    c = np.cos(beta)
+    h, _, I1, I2, I3, A1, A2, A3, G, u2, u3, sa, ca, s, c = _full_terms(alpha, beta, par)
     d = I2 - I3
     iB = 1.0 / (A3 + I2 * s * s + I3 * c * c)
     Bp = 2.0 * d * s * c                      # dB/dbeta
