@@ -213,8 +213,10 @@ def segment_spans(t_s, segment_index, segment_kind, speed_mps=None, rate_of_turn
     """The segments seen on the motion stream: runs of equal ``segment_index``.
 
     A segment ends where the next one starts (its first sample, which gives its end speed);
-    the last one at the last sample, and one that starts there is left out. Arrays of
-    shape (n,), in time order; ``segment_kind`` a sequence of str.
+    the last one at the last sample, and one that starts there is left out. Its rate of turn
+    is the mean over its samples (a scripted turn's one rate; for a measured turn the rate
+    whose product with the length is the turn's change of heading). Arrays of shape (n,), in
+    time order; ``segment_kind`` a sequence of str.
     """
     t = np.asarray(t_s, dtype=float)
     index = np.asarray(segment_index)
@@ -227,7 +229,9 @@ def segment_spans(t_s, segment_index, segment_kind, speed_mps=None, rate_of_turn
         last = min(j, t.size - 1)     # the next segment's first sample: where this one ended
         if t[last] <= t[i]:
             continue                  # a segment that only starts at the last sample
-        rate = float(rate_of_turn_rad_s[i]) if rate_of_turn_rad_s is not None else 0.0
+        # The mean over the segment: a measured turn's rate still rises where the segment starts,
+        # and the mean times the length is the segment's change of heading, as its label says.
+        rate = float(np.mean(rate_of_turn_rad_s[i:j])) if rate_of_turn_rad_s is not None else 0.0
         v0 = float(speed_mps[i]) if speed_mps is not None else 0.0
         v1 = float(speed_mps[last]) if speed_mps is not None else 0.0
         spans.append(SegmentSpan(int(index[i]), str(segment_kind[i]), float(t[i]), float(t[last]), rate, v0, v1))

@@ -139,6 +139,16 @@ def test_plot_of_a_track_bag_names_the_track_and_draws_its_rate_of_turn_in_deg_p
     assert np.degrees(np.nanmax(data.motion.rate_of_turn_rad_s)) == pytest.approx(1.0, abs=0.05)
     assert np.allclose(line.get_ydata(), np.degrees(data.motion.rate_of_turn_rad_s))
     assert rate_axes[0].get_shared_x_axes().joined(rate_axes[0], timeline)
+    # The turn's label: its mean rate, whose product with its length is the change of heading over
+    # it (a sum of the rate over its samples, off by at most a sample's step times the peak rate),
+    # not the rate where the segment starts, on the spline's rise.
+    (turn,) = [s for s in data.spans if s.kind == 'turn']
+    t, heading = data.motion.t_s, np.unwrap(data.motion.heading_rad)
+    change_deg = math.degrees(np.interp(turn.end_s, t, heading) - np.interp(turn.start_s, t, heading))
+    step_s = float(np.max(np.diff(t)))
+    assert math.degrees(turn.rate_of_turn_rad_s * (turn.end_s - turn.start_s)) == pytest.approx(
+        change_deg, abs=step_s * np.degrees(np.nanmax(np.abs(data.motion.rate_of_turn_rad_s))))
+    assert change_deg > 80.0
 
 
 def test_plot_of_a_scripted_bag_draws_no_rate_of_turn_and_names_its_configuration(tmp_path):
