@@ -154,10 +154,27 @@ class LiveEstimator:
         for y, slopes in zip(self._y, self._slopes):
             slopes.append(window_derivative(t, np.array(y[lo:hi]), self._t[k]))
 
-    def _cubic(self, component: int, n: int) -> PiecewiseCubic:
+    @property
+    def times_s(self) -> list:
+        """The knot times so far, s since the first sample's stamp (read only)."""
+        return self._t
+
+    @property
+    def last_stamp_ns(self) -> int | None:
+        """The stamp of the last sample taken, ns; None before the first."""
+        return self._stamp_ns[-1] if self._stamp_ns else None
+
+    def _cubic(self, component: int, first: int, last: int) -> PiecewiseCubic:
         t, y, d = self._t, self._y[component], self._slopes[component]
-        c = np.array([hermite_coefficients(t[i + 1] - t[i], y[i], y[i + 1], d[i], d[i + 1]) for i in range(n - 1)])
-        return PiecewiseCubic(np.array(t[:n]), np.ascontiguousarray(c.T))
+        c = np.array([hermite_coefficients(t[i + 1] - t[i], y[i], y[i + 1], d[i], d[i + 1])
+                      for i in range(first, last)])
+        return PiecewiseCubic(np.array(t[first:last + 1]), np.ascontiguousarray(c.T))
+
+    def cubics(self, first: int, last: int) -> tuple:
+        """(v_N, v_E, heading) as PiecewiseCubics over the fixed knots first..last (first < last < knots_fixed)."""
+        if not 0 <= first < last < self.knots_fixed:
+            raise ValueError(f'knots {first}..{last}: only 0..{self.knots_fixed - 1} are fixed')
+        return tuple(self._cubic(component, first, last) for component in range(3))
 
     def motion(self) -> MeasuredMotion | None:
         """The motion over the fixed pieces; None before the first piece is fixed."""
@@ -166,7 +183,7 @@ class LiveEstimator:
             return None
         start = ShipState(self.first.latitude_rad, self.first.longitude_rad,
                           float(wrap_2pi(self._y[2][0])), self.first.speed_mps)
-        return MeasuredMotion(self._cubic(0, n), self._cubic(1, n), self._cubic(2, n), start)
+        return MeasuredMotion(*self.cubics(0, n - 1), start)
 
     def route(self) -> MeasuredRoute | None:
         """The fixed motion as a route, labelled by the rules of the file estimator; None before the first piece."""

@@ -154,6 +154,22 @@ class MeasuredSegment:
         return PlannedSegment(self.index, turn, self.start_time_s, self.start)
 
 
+def longitudes_at_knots(motion: MeasuredMotion, latitudes_rad: np.ndarray, earth: Earth = EARTH) -> np.ndarray:
+    """lambda at each knot of ``motion``, rad, from its start: lambda' = v_E / (R cos phi), Simpson's rule on each
+    knot interval; ``latitudes_rad`` is phi at the knots (MeasuredMotion.latitudes_at_knots)."""
+    b = motion.breaks_s
+    mid = 0.5 * (b[:-1] + b[1:])
+    phi_mid = motion.latitude_rad(mid, earth)
+    ve_knot = motion.v_east.value_and_rate(b)[0]
+    ve_mid = motion.v_east.value_and_rate(mid)[0]
+    r = earth.radius_m
+    lat = latitudes_rad
+    f0, f1, fm = ve_knot[:-1] / (r * np.cos(lat[:-1])), ve_knot[1:] / (r * np.cos(lat[1:])), ve_mid / (
+        r * np.cos(phi_mid))
+    pieces = np.diff(b) * (f0 + 4.0 * fm + f1) / 6.0
+    return motion.start.longitude_rad + np.concatenate(([0.0], np.cumsum(pieces)))
+
+
 class MeasuredRoute:
     """A measured motion cut into segments; the interface of :class:`~gyrocompass_sim.physics.motion.Route`.
 
@@ -175,7 +191,7 @@ class MeasuredRoute:
         if breaks[0] != 0.0:
             raise ValueError('a measured route starts at t = 0')
         lat = motion.latitudes_at_knots(earth)
-        lon = self._longitudes_at_knots(lat)
+        lon = longitudes_at_knots(motion, lat, earth)
         kin = motion.kinematics(breaks)
         planned: list[MeasuredSegment] = []
         i = 0
@@ -194,19 +210,6 @@ class MeasuredRoute:
             i = j
         self.planned = tuple(planned)
         self._starts = [p.start_time_s for p in self.planned]
-
-    def _longitudes_at_knots(self, lat: np.ndarray) -> np.ndarray:
-        """lambda at each knot: lambda' = v_E / (R cos phi), Simpson's rule on each knot interval."""
-        b = self.motion.breaks_s
-        mid = 0.5 * (b[:-1] + b[1:])
-        phi_mid = self.motion.latitude_rad(mid, self.earth)
-        ve_knot = self.motion.v_east.value_and_rate(b)[0]
-        ve_mid = self.motion.v_east.value_and_rate(mid)[0]
-        r = self.earth.radius_m
-        f0, f1, fm = ve_knot[:-1] / (r * np.cos(lat[:-1])), ve_knot[1:] / (r * np.cos(lat[1:])), ve_mid / (
-            r * np.cos(phi_mid))
-        pieces = np.diff(b) * (f0 + 4.0 * fm + f1) / 6.0
-        return self.start.longitude_rad + np.concatenate(([0.0], np.cumsum(pieces)))
 
     @property
     def maneuvers_duration_s(self) -> float:

@@ -138,9 +138,10 @@ class Simulator:
         ks = np.arange(k0, k1, dtype=np.uint64)
         t = ks / rate
         self._next_k = k1
-        return self._block(planned, ks, t)
+        return self.block(planned, ks, t)
 
-    def _block(self, planned: motion.PlannedSegment, ks: np.ndarray, t: np.ndarray) -> SampleBlock:
+    def block(self, planned: motion.PlannedSegment, ks: np.ndarray, t: np.ndarray) -> SampleBlock:
+        """The samples of sequence numbers ``ks`` at times ``t`` (s, increasing, within ``planned``), corrected."""
         kin = planned.kinematics(t - planned.start_time_s)
         g = self.gyro.sample(planned, kin, t)
         alpha_star_rate = motion.speed_deviation_rate(g['latitude_rad'], kin.v_north_mps, kin.v_east_mps,

@@ -1,0 +1,494 @@
+"""The live follower: measured motion, sample by sample, to the compass's sample blocks.
+
+ROS- and socket-free: the node hands over each MotionSample with its arrival time
+(a monotonic clock's ns) and polls for the SampleBlocks that have become final; they
+are the simulator's own (:meth:`gyrocompass_sim.sim.simulator.Simulator.block`: the
+same sampling of Koshlyakov (1962), eqs. (1.3)-(1.7), the corrector and the heading
+noise), so MessageFactory encodes them unchanged. Samples fall at t_k = k /
+publish_rate_hz s after the epoch, the first accepted sample's stamp.
+
+Rules:
+
+1. **A growing route.** The causal estimator (:mod:`gyrocompass_sim.motion.live_estimator`)
+   fixes one cubic piece per input sample. Each fixed knot interval [t_i, t_i+1] becomes
+   one segment of the integrator's route, so its DOP853 solver has t_bound = t_i+1 and the
+   next starts there from its state: the same first-order form (_first_order_rhs), with v_N,
+   v_E and their exact derivatives from the piece, continuous across input samples. Which
+   solver steps are taken depends only on the knots, never on how samples were grouped
+   into offer() calls or when blocks() was called: same bits.
+2. **Causal segment labels.** The file estimator labels knot intervals (``interval_kinds``)
+   and merges runs shorter than min_segment_s into the run before (the first run, if short,
+   into the one after). A run's label is final once the run has lasted min_segment_s or
+   has ended; a sample is emitted only once its interval's label is final. So output is
+   delayed (up to min_segment_s after a change of label), never shifted: every block
+   carries the stamps of the motion it comes from, and every label emitted is the label
+   ``interval_kinds`` gives over the whole route at the end.
+3. **Stability verdicts.** Frozen-time everywhere: a sample with |Omega| >= nu is UNSTABLE
+   (Koshlyakov (1962), (2.3)). On a turn, also Floquet's verdict (``analyse_turn``) on the
+   steady turn of the measured mean rate and speed so far, while the rate stays steady: the
+   turn's checkpoints fall every TURN_VERDICT_EVERY_S of it; the samples of knot intervals
+   starting in [n, n + 1) checkpoints after the turn's start (at least 1) take the verdict
+   at checkpoint n, judged on the knots from RAMP_LAGS lag_s after the turn's start to
+   RAMP_LAGS lag_s before the checkpoint (where the estimator's window has the turn's
+   ramps in it); the turn is steady there when the rate of turn at every knot stays within
+   STEADY_FRACTION of the mean rate, and only then does Floquet's verdict apply. The
+   scripted mode's growth verdict on a finite cruise or speed change needs the segment's
+   whole duration, which live input does not know: live, those segments have the
+   frozen-time verdict of the open-ended cruise.
+4. **Hold on stale input.** After motion.timeout_s of arrival time with no accepted
+   sample, the last motion is held: synthetic samples at the last input spacing, stamps =
+   last stamp + elapsed arrival time, constant velocity and heading, the position dead
+   reckoned, are fed to the estimator, so headings keep coming at the publish rate and
+   ``holding`` is True. A sample that returns is screened against the last real one and
+   continues from the held motion; one whose stamp is not after the held motion is
+   rejected with a reason.
+5. **Refusals.** As the scripted mode refuses a route: a sample at |latitude| >= 89.9 deg,
+   or where V = R U cos(phi) + v_E falls below 1 % of R U (alpha* = v_N / V singular), is
+   rejected with a reason, and the follower goes on.
+
+Measured (tests/motion/test_live_follow.py): exact input at 10 Hz and 1 Hz gives the
+scripted heading error within 0.01 deg; 1 Hz input with GNSS-like noise (0.05 kn,
+0.2 deg, 3 m) stays within NOISY figures there.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import math
+
+import numpy as np
+
+from gyrocompass_sim.motion.config import MotionConfig
+from gyrocompass_sim.motion.estimator import interval_kinds
+from gyrocompass_sim.motion.live_input import LiveInput
+from gyrocompass_sim.motion.samples import MotionSample
+from gyrocompass_sim.physics.angles import wrap_2pi
+from gyrocompass_sim.physics.earth import Earth
+from gyrocompass_sim.physics.measured_route import MeasuredMotion, MeasuredSegment, longitudes_at_knots
+from gyrocompass_sim.physics.motion import (MAX_ABS_LATITUDE_RAD, MIN_EASTWARD_SPEED_FRACTION_OF_RU,
+                                            PlannedSegment, Segment, SegmentKind, ShipState,
+                                            eastward_inertial_speed)
+from gyrocompass_sim.physics.stability_floquet import UNSTABLE as UNSTABLE_VERDICT, analyse_turn
+from gyrocompass_sim.sim.params import ConfigError, MotionSource
+from gyrocompass_sim.sim.scenario import Scenario
+from gyrocompass_sim.sim.simulator import BLOCK_S, UNSTABLE, KoshlyakovGyro, SampleBlock, Simulator
+
+TURN_VERDICT_EVERY_S = 10.0
+RAMP_LAGS = 2.0
+STEADY_FRACTION = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class LiveSegment(MeasuredSegment):
+    """A stretch of one labelled segment of live motion, with the turn verdict of its samples.
+
+    ``motion`` covers the knot intervals of the stretch only; ``segment.duration_s`` is inf
+    (live input does not know when a segment will end).
+    """
+
+    floquet_judged: bool = False
+    turn_unstable: bool = False
+    t_s: np.ndarray | None = None
+
+    def kinematics(self, tau_s):
+        """At the stretch's own sample times ``t_s`` (tau_s = t_s - start_time_s): start_time_s + tau_s need
+        not give t_s back bit for bit, and the knot interval a time falls in must not depend on the stretch."""
+        return self.motion.kinematics(self.t_s)
+
+
+class KnotRoute:
+    """The fixed knot intervals of live motion, one segment each: the route the integrator steps along.
+
+    ``planned[i]`` is knot interval i; those before :meth:`drop_before` are forgotten.
+    """
+
+    def __init__(self, start: ShipState, earth: Earth):
+        self.start = start
+        self.earth = earth
+        self.planned = _Pieces()
+
+    @property
+    def maneuvers_duration_s(self) -> float:
+        """The end of the fixed motion, s."""
+        return self.planned.end_time_s
+
+
+class _Pieces:
+    """A list that forgets its head: index i stays valid until drop_before(j > i)."""
+
+    def __init__(self):
+        self._items: list = []
+        self._offset = 0
+        self.end_time_s = 0.0
+
+    def __len__(self) -> int:
+        return self._offset + len(self._items)
+
+    def __getitem__(self, i: int):
+        if i < self._offset:
+            raise IndexError(f'knot interval {i} is forgotten')
+        return self._items[i - self._offset]
+
+    def append(self, piece: MeasuredSegment) -> None:
+        self._items.append(piece)
+        self.end_time_s = piece.end_time_s
+
+    def drop_before(self, i: int) -> None:
+        cut = min(max(i - self._offset, 0), len(self._items))
+        del self._items[:cut]
+        self._offset += cut
+
+
+class _KnotwiseStates:
+    """The integrator's states_at over several knot intervals: one call per interval, joined."""
+
+    def __init__(self, integrator, times_s: list):
+        self.integrator = integrator
+        self.times_s = times_s
+
+    def states_at(self, t_s: np.ndarray) -> np.ndarray:
+        a = bisect.bisect_right(self.times_s, t_s[0])
+        b = bisect.bisect_right(self.times_s, t_s[-1])
+        cuts = np.searchsorted(t_s, self.times_s[a:b], side='left')
+        parts = [p for p in np.split(t_s, cuts) if p.size]
+        return np.concatenate([self.integrator.states_at(p) for p in parts], axis=1)
+
+
+class _LiveGyro(KoshlyakovGyro):
+    """KoshlyakovGyro on live motion: Floquet's verdict where a LiveSegment has one, else frozen-time (2.3)."""
+
+    def __init__(self, scenario: Scenario, times_s: list):
+        super().__init__(scenario)
+        self.integrator = _KnotwiseStates(self.integrator, times_s)
+
+    def _periodic_unstable(self, planned: LiveSegment) -> bool:
+        return planned.turn_unstable
+
+    def _status(self, planned, x, big_v, omega, t) -> np.ndarray:
+        status = super()._status(planned, x, big_v, omega, t)
+        if planned.floquet_judged:
+            return status
+        return np.where(np.abs(omega) >= self.nu, UNSTABLE, status).astype(np.uint8)
+
+
+class CausalLabels:
+    """The labels of knot intervals as they become final (rule 2 of the module docstring).
+
+    Fed the raw label of each knot interval in order (``add``); the merge is that of
+    :func:`gyrocompass_sim.motion.estimator.interval_kinds`, done as runs close.
+    """
+
+    def __init__(self, times_s: list, min_segment_s: float):
+        self.times_s = times_s
+        self.min_segment_s = min_segment_s
+        self._merged: list = []     # [label, first interval, end interval) of merged runs of closed raw runs
+        self._settled = False       # whether the first merged run can no longer be absorbed by the second
+        self._open: list | None = None   # the raw run still going on
+
+    def _long(self, i: int, j: int) -> bool:
+        return self.times_s[j] - self.times_s[i] >= self.min_segment_s
+
+    def _merge(self, merged: list, settled: bool, run: list) -> bool:
+        label, i, j = run
+        if merged and (not self._long(i, j) or merged[-1][0] == label):
+            merged[-1][2] = j
+            return settled
+        if len(merged) == 1 and not settled:
+            if not self._long(0, merged[0][2]):
+                merged.pop()
+                i = 0
+            settled = True
+        merged.append([label, i, j])
+        return settled
+
+    def add(self, label: str) -> None:
+        """The raw label of the next knot interval."""
+        if self._open is not None and self._open[0] == label:
+            self._open[2] += 1
+            return
+        i = self._open[2] if self._open is not None else 0
+        if self._open is not None:
+            self._settled = self._merge(self._merged, self._settled, self._open)
+        self._open = [label, i, i + 1]
+
+    def final(self) -> tuple:
+        """(F, runs): intervals 0..F-1 have final labels; runs [label, first, end) cover them, in order."""
+        if self._open is None:
+            return 0, []
+        merged = [list(r) for r in self._merged]
+        label, s, e = self._open
+        if self._long(s, e):
+            self._merge(merged, self._settled, [label, s, e])
+            return e, merged
+        if merged and (self._settled or len(merged) > 1 or self._long(0, merged[0][2])):
+            return s, merged
+        return 0, []
+
+
+class LiveFollower:
+    """Live motion samples in, the compass's final sample blocks out (see the module docstring).
+
+    Args:
+        scenario: validated, motion.source ros or nmea, model koshlyakov.
+        config: the motion parameters (``motion_config(scenario.parameter_dict)``).
+        earth: the Earth model (default: the scenario's).
+
+    Raises:
+        ConfigError: one line, for a scenario that cannot follow live motion.
+    """
+
+    def __init__(self, scenario: Scenario, config: MotionConfig, earth: Earth | None = None):
+        if config.source not in (MotionSource.ROS, MotionSource.NMEA):
+            raise ConfigError(f'parameter motion.source = {config.source.value!r}: live input needs '
+                              "motion.source 'ros' or 'nmea'")
+        if scenario.model != 'koshlyakov':
+            raise ConfigError(f'parameter model = {scenario.model!r}: only koshlyakov follows a moving ship')
+        self.earth = earth if earth is not None else scenario.earth
+        self._base = scenario
+        self.config = config
+        self._input = LiveInput(config.live, config.timeout_s, self.earth)
+        self._estimator = self._input.estimator
+        self._labels_config = config.live.labels
+        self._times = self._estimator.times_s
+        self._labels = CausalLabels(self._times, self._labels_config.min_segment_s)
+        self._rate_hz = scenario.publish_rate_hz
+        self._last_k = (math.floor(scenario.duration_s * self._rate_hz + 1e-9) if scenario.duration_s > 0.0
+                        else math.inf)
+        self._lat: list = []      # phi at each knot, rad
+        self._lon: list = []      # lambda at each knot, rad
+        self._route: KnotRoute | None = None
+        self._scenario: Scenario | None = None
+        self._sim: Simulator | None = None
+        self._pieces_done = 0
+        self._next_k = 0
+        self._verdicts: dict = {}
+        self._last_real: MotionSample | None = None
+        self._hold_step_ns = round(1e9 / self._rate_hz)
+        self._held = 0          # synthetic samples fed since the last real one
+        self._holding = False
+        self._refused = 0
+
+    # -- input ---------------------------------------------------------------------------------
+
+    @property
+    def accepted(self) -> int:
+        """Samples accepted so far."""
+        return self._input.accepted
+
+    @property
+    def rejected(self) -> int:
+        """Samples rejected so far."""
+        return self._input.rejected + self._refused
+
+    @property
+    def epoch_ns(self) -> int | None:
+        """The first accepted sample's stamp, ns; None before it."""
+        first = self._estimator.first
+        return first.stamp_ns if first is not None else None
+
+    @property
+    def holding(self) -> bool:
+        """Whether the last motion is held (input stale, rule 4)."""
+        return self._holding
+
+    def stale(self, now_ns: int) -> bool:
+        """Whether no sample has been accepted for motion.timeout_s of arrival time before ``now_ns``."""
+        return self._input.stale(now_ns)
+
+    def offer(self, sample: MotionSample, arrival_ns: int) -> str | None:
+        """Screen ``sample`` (arrived at ``arrival_ns``) and feed it to the estimator; why it was rejected, or None."""
+        self._hold_until(arrival_ns)
+        reason = self._refusal(sample)
+        if reason is not None:
+            self._refused += 1
+            return reason
+        last = self._last_real
+        reason = self._input.offer(sample, arrival_ns)
+        if reason is None:
+            if last is not None and not self._held:
+                self._hold_step_ns = min(sample.stamp_ns - last.stamp_ns, self._input.timeout_ns)
+            self._last_real = sample
+            self._held = 0
+            self._holding = False
+        return reason
+
+    def _refusal(self, s: MotionSample) -> str | None:
+        """Rules 4 and 5: a stamp inside the held motion, or a route the scripted mode would refuse."""
+        last_ns = self._estimator.last_stamp_ns
+        if self._held and s.stamp_ns <= last_ns:
+            return f'stamp not after the held motion already fed ({(last_ns - s.stamp_ns) * 1e-9:.3f} s before its end)'
+        if not (math.isfinite(s.latitude_rad) and math.isfinite(s.speed_mps)):
+            return None
+        if abs(s.latitude_rad) >= MAX_ABS_LATITUDE_RAD:
+            return f'latitude {math.degrees(s.latitude_rad):.2f} deg: |latitude| must stay below 89.9 deg'
+        v_east = s.speed_mps * math.sin(s.course_rad) if math.isfinite(s.course_rad) else 0.0
+        big_v = float(eastward_inertial_speed(s.latitude_rad, v_east, self.earth))
+        v_min = MIN_EASTWARD_SPEED_FRACTION_OF_RU * self.earth.radius_m * self.earth.rotation_rate_rad_s
+        if big_v < v_min:
+            return (f'V = R U cos(phi) + v_E = {big_v:.2f} m/s, below {v_min:.2f} m/s: the eastward motion cancels '
+                    "the Earth's rotation")
+        return None
+
+    def _hold_until(self, now_ns: int) -> None:
+        """Rule 4: feed the held motion up to ``now_ns`` if the input is stale."""
+        last = self._last_real
+        if last is None or not self._input.stale(now_ns):
+            return
+        self._holding = True
+        # The held motion runs timeout_s behind real time, so that input returning with stamps up to
+        # timeout_s late still lands after it.
+        until_ns = last.stamp_ns + (now_ns - self._input.last_arrival_ns) - self._input.timeout_ns
+        course = last.course_rad if math.isfinite(last.course_rad) else 0.0
+        v_north, v_east = last.speed_mps * math.cos(course), last.speed_mps * math.sin(course)
+        r = self.earth.radius_m
+        while last.stamp_ns + (self._held + 1) * self._hold_step_ns <= until_ns:
+            self._held += 1
+            dt_s = self._held * self._hold_step_ns * 1e-9
+            lat = last.latitude_rad + v_north * dt_s / r
+            lon = last.longitude_rad + v_east * dt_s / (r * math.cos(0.5 * (lat + last.latitude_rad)))
+            self._estimator.add(MotionSample(last.stamp_ns + self._held * self._hold_step_ns, lat, lon,
+                                             last.speed_mps, last.course_rad, last.heading_rad))
+
+    # -- the route -----------------------------------------------------------------------------
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario on the live route so far (what MessageFactory needs); the given one before any motion."""
+        return self._scenario if self._scenario is not None else self._base
+
+    def _take_pieces(self) -> None:
+        """Every newly fixed knot interval: onto the integrator's route, and its raw label to the labels."""
+        last = self._estimator.knots_fixed - 1
+        for i in range(self._pieces_done, last):
+            v_north, v_east, heading = self._estimator.cubics(i, i + 1)
+            if i == 0:
+                self._lat.append(self._estimator.first.latitude_rad)
+                self._lon.append(self._estimator.first.longitude_rad)
+            start = ShipState(self._lat[i], self._lon[i], float(wrap_2pi(heading.coefficients[3, 0])),
+                              math.hypot(v_north.coefficients[3, 0], v_east.coefficients[3, 0]))
+            motion = MeasuredMotion(v_north, v_east, heading, start)
+            lat = motion.latitudes_at_knots(self.earth)
+            self._lat.append(float(lat[1]))
+            self._lon.append(float(longitudes_at_knots(motion, lat, self.earth)[1]))
+            t0, t1 = self._times[i], self._times[i + 1]
+            piece = MeasuredSegment(i, Segment(SegmentKind.CRUISE, _duration(t0, t1)), t0, start, motion)
+            if self._route is None:
+                self._start_route(start, piece)
+            else:
+                self._route.planned.append(piece)
+            self._labels.add(interval_kinds(v_north.breaks_s, motion, self._labels_config)[0])
+        self._pieces_done = max(self._pieces_done, last)
+
+    def _start_route(self, start: ShipState, piece: MeasuredSegment) -> None:
+        self._route = KnotRoute(start, self.earth)
+        self._route.planned.append(piece)
+        self._scenario = dataclasses.replace(self._base, route=self._route, start=start, segments=())
+        # The simulator runs open-ended: the follower itself stops at duration_s.
+        self._sim = Simulator(dataclasses.replace(self._scenario, duration_s=0.0))
+        self._sim.gyro = _LiveGyro(self._sim.scenario, self._times)
+
+    # -- the output ----------------------------------------------------------------------------
+
+    def blocks(self, now_ns: int) -> list[SampleBlock]:
+        """Every SampleBlock whose samples are now final, in order, each sample once (``now_ns``: monotonic ns)."""
+        self._hold_until(now_ns)
+        self._take_pieces()
+        final, runs = self._labels.final()
+        if final == 0:
+            return []
+        end_k = min(self._first_k_from(self._times[final]), self._last_k + 1)
+        out = []
+        run_index = 0
+        while self._next_k < end_k:
+            k0 = self._next_k
+            t0 = k0 / self._rate_hz
+            i0 = bisect.bisect_right(self._times, t0) - 1
+            while runs[run_index][2] <= i0:
+                run_index += 1
+            label, first, end = runs[run_index]
+            stop_s = min(self._times[end], (math.floor(t0 / BLOCK_S) + 1) * BLOCK_S)
+            verdict = (False, False, 0.0)
+            if label == SegmentKind.TURN.value:
+                judged = self._turn_verdict(run_index, first, i0, end)
+                if judged is None:
+                    break   # its checkpoint is not fixed yet
+                verdict, until = judged
+                stop_s = min(stop_s, self._times[until])
+            k1 = min(max(self._first_k_from(stop_s), k0 + 1), end_k)
+            out.append(self._block(run_index, label, first, verdict, k0, k1))
+            self._next_k = k1
+        self._route.planned.drop_before(bisect.bisect_right(self._times, (self._next_k - 1) / self._rate_hz) - 1)
+        return out
+
+    def _first_k_from(self, t_s: float) -> int:
+        """The first sample number k with k / rate >= t_s."""
+        k = max(math.ceil(t_s * self._rate_hz) - 1, 0)
+        while k / self._rate_hz < t_s:
+            k += 1
+        return k
+
+    def _block(self, index: int, label: str, first: int, verdict: tuple, k0: int, k1: int) -> SampleBlock:
+        judged, turn_unstable, turn_rate_rad_s = verdict
+        ks = np.arange(k0, k1, dtype=np.uint64)
+        t = ks / self._rate_hz
+        a = bisect.bisect_right(self._times, t[0]) - 1
+        b = bisect.bisect_right(self._times, t[-1])
+        v_north, v_east, heading = self._estimator.cubics(a, b)
+        motion = MeasuredMotion(v_north, v_east, heading, ShipState(self._lat[a], self._lon[a], 0.0, 0.0))
+        planned = LiveSegment(index, Segment(label, math.inf, turn_rate_rad_s), self._times[first],
+                              ShipState(self._lat[first], self._lon[first], 0.0, 0.0), motion, judged, turn_unstable, t)
+        return self._sim.block(planned, ks, t)
+
+    def _turn_verdict(self, index: int, first: int, i: int, end: int) -> tuple | None:
+        """((steady, Floquet says UNSTABLE, mean rate), the knot where the next checkpoint's verdict takes over)
+        for knot interval i of the turn starting at knot ``first``; None while the checkpoint is not fixed."""
+        n = max(1, math.floor((self._times[i] - self._times[first]) / TURN_VERDICT_EVERY_S))
+        key = (index, n)
+        if key not in self._verdicts:
+            checkpoint = self._checkpoint(first, n)
+            if checkpoint is None:
+                return None
+            self._verdicts[key] = self._floquet(index, first, checkpoint)
+        following = self._checkpoint(first, n + 1)
+        return self._verdicts[key], min(following if following is not None else end, end)
+
+    def _checkpoint(self, first: int, n: int) -> int | None:
+        """The first knot n checkpoints after knot ``first``; None if not fixed yet."""
+        t_first = self._times[first]
+        j = bisect.bisect_left(self._times, n * TURN_VERDICT_EVERY_S, lo=first, key=lambda t: t - t_first)
+        return j if j < self._estimator.knots_fixed else None
+
+    def _floquet(self, index: int, first: int, checkpoint: int) -> tuple:
+        """(steady, Floquet says UNSTABLE on the steady turn of the mean rate and speed judged at ``checkpoint``,
+        that mean rate); not steady: (False, False, the mean rate)."""
+        ramp_s = RAMP_LAGS * self.config.live.lag_s
+        a = bisect.bisect_left(self._times, self._times[first] + ramp_s, lo=first)
+        b = bisect.bisect_right(self._times, self._times[checkpoint] - ramp_s, hi=checkpoint + 1) - 1
+        if b - a < 1:
+            return False, False, 0.0
+        v_north, v_east, heading = self._estimator.cubics(a, b)
+        rates = heading.coefficients[2]
+        speeds = np.hypot(v_north.coefficients[3], v_east.coefficients[3])
+        psi_b = float(heading.value_and_rate(heading.breaks_s[-1])[0])
+        mean_rate = (psi_b - float(heading.coefficients[3, 0])) / (self._times[b] - self._times[a])
+        steady = (abs(mean_rate) >= self._labels_config.turn_rate_rad_s
+                  and float(np.max(np.abs(rates - mean_rate))) <= STEADY_FRACTION * abs(mean_rate))
+        if not steady:
+            return False, False, mean_rate
+        turn = PlannedSegment(index, Segment(SegmentKind.TURN, self._times[b] - self._times[a], mean_rate),
+                              self._times[a], ShipState(self._lat[a], self._lon[a],
+                                                        float(wrap_2pi(heading.coefficients[3, 0])),
+                                                        float(np.mean(speeds))))
+        analysis = analyse_turn(turn, self.earth.schuler_frequency_rad_s, self._base.gyro.damping, self.earth)
+        return True, analysis.verdict == UNSTABLE_VERDICT, mean_rate
+
+
+def _duration(t0_s: float, t1_s: float) -> float:
+    """t1 - t0, nudged so that t0 + duration == t1 exactly: the integrator's segment ends on the next knot."""
+    d = t1_s - t0_s
+    while t0_s + d < t1_s:
+        d = math.nextafter(d, math.inf)
+    while t0_s + d > t1_s:
+        d = math.nextafter(d, -math.inf)
+    return d
