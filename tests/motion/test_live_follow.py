@@ -1,0 +1,228 @@
+"""The live follower: a scripted route fed sample by sample gives the scripted compass.
+
+Exact input at 10 Hz and 1 Hz, offered one by one with arrival times on a monotonic
+clock, must give the scripted run's heading error within 0.01 deg at every emitted
+sample, with the same status (the equivalence of tests/motion/test_equivalence.py,
+live). Then: the bits do not depend on when blocks() is polled; every label emitted
+is the one the whole route gets at the end; stopped input is held and picked up
+again; the refusals of the scripted mode; and noisy 1 Hz input within the module's
+stated bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+import math
+
+import numpy as np
+import pytest
+
+from gyrocompass_sim.motion.config import motion_config
+from gyrocompass_sim.motion.live_estimator import LiveEstimator
+from gyrocompass_sim.motion.live_follow import LiveFollower
+from gyrocompass_sim.motion.samples import MotionSample
+from gyrocompass_sim.sim.params import ConfigError, KNOT_MPS
+from gyrocompass_sim.sim.simulator import SampleBlock
+from tests.motion.test_equivalence import (EXACT_BOUND_DEG, NO_MANEUVERS, heading_error_difference_deg, run,
+                                           scripted)
+from tests.motion.tracks import EPOCH_NS, noisy, scripted_track
+
+S = 1_000_000_000
+# Arrival on the monotonic clock: the stamp's offset from the voyage's start, plus a latency.
+CLOCK_NS = 5 * S
+LATENCY_NS = 20_000_000
+
+# Shipped scenarios, shortened where the physics allows (a turn needs no hour of cruise before it;
+# the settling from the initial azimuth error is on the way through all of them).
+TURN_SPEED = 'turn_180_then_speed_change.yaml'
+SHORT = [
+    ('cruise_north_20kn_60n.yaml', {'duration_s': 600.0}),
+    (TURN_SPEED, {'maneuvers.durations_s': [120.0, 180.0, 120.0, 120.0, 120.0]}),
+    ('port_circulation_1dps.yaml', {'duration_s': 600.0, 'maneuvers.durations_s': [100.0, 500.0]}),
+    ('starboard_circulation_from_east.yaml', {'duration_s': 600.0, 'maneuvers.durations_s': [100.0, 500.0]}),
+    ('imo_speed_change.yaml', {'publish_rate_hz': 10.0, 'maneuvers.durations_s': [100.0, 120.0, 200.0]}),
+    ('high_latitude_fast_turn.yaml', {'duration_s': 500.0, 'maneuvers.durations_s': [100.0, 400.0]}),
+    # 90 deg turns from the four quadrants, to either side, then a speed change.
+    *[(TURN_SPEED, {'start.heading_deg': h, 'maneuvers.durations_s': [60.0, 90.0, 60.0, 60.0, 60.0],
+                    'maneuvers.turn_rates_dps': [0.0, r, 0.0, 0.0, 0.0]})
+      for h, r in ((45.0, 1.0), (135.0, -1.0), (225.0, 1.0), (315.0, -1.0))],
+]
+CASES = [(name, over, 1.0) for name, over in SHORT] + [(name, over, 10.0) for name, over in SHORT[6:]]
+# Noisy 1 Hz input (0.05 kn, 0.2 deg, 3 m), the default window: the module's bounds (measured over
+# five seeds: 0.023 deg and 0.58 nu at most; the knot values are the noisy samples', so their
+# differences reach Omega whatever the window).
+NOISY_BOUND_DEG = 0.05
+NOISY_OMEGA_BOUND_NU = 0.8
+
+
+def live_scenario(name: str, overrides: dict, **motion):
+    values = {**overrides, **NO_MANEUVERS, 'motion.source': 'ros'}
+    values.update({f'motion.{k}': v for k, v in motion.items()})
+    return scripted(name, **values)
+
+
+def arrival(sample: MotionSample) -> int:
+    return sample.stamp_ns - EPOCH_NS + CLOCK_NS + LATENCY_NS
+
+
+def follow(scenario, samples, poll_every: int = 0) -> tuple:
+    """(follower, blocks): ``samples`` offered one by one; blocks() after every ``poll_every``-th, and at the end."""
+    follower = LiveFollower(scenario, motion_config(scenario.parameter_dict))
+    blocks: list = []
+    for k, s in enumerate(samples):
+        assert follower.offer(s, arrival(s)) is None
+        if poll_every and k % poll_every == 0:
+            blocks += follower.blocks(arrival(s))
+    blocks += follower.blocks(arrival(s))
+    return follower, blocks
+
+
+def columns(blocks: list) -> dict:
+    """Every field of the blocks, one value per sample, joined."""
+    out = {}
+    for f in fields(SampleBlock):
+        parts = [np.asarray(getattr(b, f.name)) for b in blocks]
+        out[f.name] = np.concatenate([p if p.ndim else np.full(len(b), p) for p, b in zip(parts, blocks)])
+    return out
+
+
+@pytest.fixture(scope='module')
+def turn_then_speed_change():
+    name, overrides = SHORT[1]
+    scenario = scripted(name, **overrides)
+    track = scripted_track(scenario, 1.0)
+    return scenario, run(scenario), track, live_scenario(name, overrides)
+
+
+@pytest.mark.parametrize('name, overrides, rate_hz', CASES,
+                         ids=[f'{n[:-5]}-{o.get("start.heading_deg", "")}-{r:g}hz' for n, o, r in CASES])
+def test_exact_live_input_gives_the_scripted_heading_error_and_status(name, overrides, rate_hz):
+    scenario = scripted(name, **overrides)
+    expected = run(scenario)
+    follower, blocks = follow(live_scenario(name, overrides), scripted_track(scenario, rate_hz).samples())
+    got = columns(blocks)
+    # All but the last window's worth of samples are final by the end of the input.
+    assert got['t_s'].size > expected['t_s'].size - 15.0 * scenario.publish_rate_hz
+    assert np.array_equal(got['sequence'], np.arange(got['t_s'].size))
+    assert heading_error_difference_deg(got, expected).max() < EXACT_BOUND_DEG
+    assert np.array_equal(got['status'], expected['status'][:got['t_s'].size])
+    assert follower.epoch_ns == EPOCH_NS and follower.rejected == 0
+
+
+def test_when_blocks_are_polled_does_not_change_a_bit(turn_then_speed_change):
+    _, _, track, scenario = turn_then_speed_change
+    _, each = follow(scenario, track.samples(), poll_every=1)
+    _, once = follow(scenario, track.samples())
+    a, b = columns(each), columns(once)
+    assert len(each) > len(once)
+    # NaN where the linear model has no such quantity (p_alpha, p_beta, the Hamiltonian).
+    assert all(np.array_equal(a[f], b[f], equal_nan=a[f].dtype.kind == 'f') for f in a)
+
+
+def test_every_label_emitted_is_the_whole_routes_label_at_the_end(turn_then_speed_change):
+    _, _, track, scenario = turn_then_speed_change
+    follower, blocks = follow(scenario, track.samples(), poll_every=1)
+    estimator = LiveEstimator(motion_config(scenario.parameter_dict).live)
+    for s in track.samples():
+        estimator.add(s)
+    route = estimator.route()
+    got = columns(blocks)
+    segments = [route.segment_at(t) for t in got['t_s']]
+    assert {str(k) for k in got['segment_kind']} == {'cruise', 'turn', 'accelerate'}
+    assert [str(k) for k in got['segment_kind']] == [p.segment.kind.value for p in segments]
+    assert got['segment_index'].tolist() == [p.index for p in segments]
+    assert np.array_equal(got['segment_time_s'], got['t_s'] - np.array([p.start_time_s for p in segments]))
+
+
+def test_stopped_input_is_held_and_picked_up_again():
+    """Input stops for 20 s (timeout 2 s) on a cruise: the held motion is the cruise the ship keeps, so
+    the heading error stays within the exact bound of the scripted run's through the hold and after it,
+    and headings keep coming in real time."""
+    name, overrides = SHORT[0]
+    scenario = scripted(name, **{**overrides, 'duration_s': 200.0})
+    expected = run(scenario)
+    samples = list(scripted_track(scenario, 10.0).samples())
+    follower = LiveFollower(live_scenario(name, overrides), motion_config(live_scenario(name, overrides)
+                                                                          .parameter_dict))
+    gap = [s for s in samples if 60.0 <= (s.stamp_ns - EPOCH_NS) / S < 80.0]
+    blocks, newest_during_hold = [], []
+    for s in samples:
+        if gap[0].stamp_ns <= s.stamp_ns <= gap[-1].stamp_ns:
+            blocks += follower.blocks(arrival(s))
+            newest_during_hold.append((arrival(s), blocks[-1].t_s[-1], follower.holding))
+            continue
+        assert follower.offer(s, arrival(s)) is None
+        blocks += follower.blocks(arrival(s))
+        assert not follower.holding
+    timeout_s, lag_s = 2.0, 1.0
+    held = [(now, t) for now, t, holding in newest_during_hold if holding]
+    # Holding from timeout_s after the last sample; before, the input is merely late.
+    assert (held[0][0] - arrival(gap[0])) / S == pytest.approx(timeout_s, abs=0.11)
+    # The held motion runs timeout_s behind real time; output trails it by the window and one step.
+    last_now, last_t = held[-1]
+    assert (last_now - CLOCK_NS) / S - last_t < timeout_s + 2.0 * lag_s + 0.3
+    got = columns(blocks)
+    assert heading_error_difference_deg(got, expected).max() < EXACT_BOUND_DEG
+    assert np.array_equal(got['status'], expected['status'][:got['t_s'].size])
+    assert follower.accepted == len(samples) - len(gap) and follower.rejected == 0
+
+
+def straight_at(latitude_deg: float, speed_kn: float, course_deg: float, n: int = 3) -> list:
+    r = 6_371_000.0
+    v = speed_kn * KNOT_MPS
+    c = math.radians(course_deg)
+    lat = math.radians(latitude_deg)
+    return [MotionSample(EPOCH_NS + k * S, lat + v * k * math.cos(c) / r,
+                         math.radians(10.0) + v * k * math.sin(c) / (r * math.cos(lat)), v, c, c) for k in range(n)]
+
+
+@pytest.mark.parametrize('sample, reason', [
+    (straight_at(89.95, 10.0, 0.0)[1], 'latitude 89.95 deg'),
+    (straight_at(85.0, 78.0, 270.0)[1], "cancels the Earth's rotation"),
+    (straight_at(60.0, 10.0, 0.0)[0], 'stamp not after'),
+], ids=['polar', 'v-to-zero', 'repeated-stamp'])
+def test_a_sample_the_scripted_mode_would_refuse_is_rejected_and_the_follower_goes_on(sample, reason):
+    scenario = live_scenario('default.yaml', {})
+    follower = LiveFollower(scenario, motion_config(scenario.parameter_dict))
+    good = straight_at(60.0, 10.0, 0.0, 4)
+    assert follower.offer(good[0], 0) is None
+    assert reason in follower.offer(sample, S)
+    assert [follower.offer(s, k * S) for k, s in enumerate(good[1:], 1)] == [None] * 3
+    assert follower.accepted == 4 and follower.rejected == 1
+
+
+@pytest.mark.parametrize('values, words', [
+    ({}, "motion.source = 'scripted'"),
+    ({**NO_MANEUVERS, 'motion.source': 'ros', 'model': 'bashirov_averaged', 'start.speed_kn': 0.0},
+     'only koshlyakov'),
+])
+def test_a_scenario_that_cannot_follow_live_motion_is_refused_in_one_line(values, words):
+    scenario = scripted('default.yaml', **values)
+    with pytest.raises(ConfigError, match=words) as err:
+        LiveFollower(scenario, motion_config(scenario.parameter_dict))
+    assert '\n' not in str(err.value)
+
+
+def test_a_stamp_inside_the_held_motion_is_rejected():
+    scenario = live_scenario('default.yaml', {})
+    follower = LiveFollower(scenario, motion_config(scenario.parameter_dict))
+    samples = straight_at(60.0, 10.0, 0.0, 12)
+    for k, s in enumerate(samples[:3]):
+        assert follower.offer(s, k * S) is None
+    follower.blocks(10 * S)   # 8 s without input: holding, fed up to 2 + 8 - 2 = 8 s
+    assert follower.holding
+    assert 'held motion' in follower.offer(samples[7], 10 * S)
+    assert follower.offer(samples[11], 11 * S) is None and not follower.holding
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_noisy_1_hz_input_stays_within_the_stated_bound(turn_then_speed_change, seed):
+    scenario, expected, track, _ = turn_then_speed_change
+    name, overrides = SHORT[1]
+    _, blocks = follow(live_scenario(name, overrides), noisy(track, seed).samples())
+    got = columns(blocks)
+    assert heading_error_difference_deg(got, expected).max() < NOISY_BOUND_DEG
+    nu = scenario.earth.schuler_frequency_rad_s
+    n = got['t_s'].size
+    assert np.abs(got['omega_rad_s'] - expected['omega_rad_s'][:n]).max() < NOISY_OMEGA_BOUND_NU * nu
+    assert np.array_equal(got['status'], expected['status'][:n])
