@@ -10,12 +10,15 @@ publish_rate_hz s after the epoch, the first accepted sample's stamp.
 Rules:
 
 1. **A growing route.** The causal estimator (:mod:`gyrocompass_sim.motion.live_estimator`)
-   fixes one cubic piece per input sample. Each fixed knot interval [t_i, t_i+1] becomes
-   one segment of the integrator's route, so its DOP853 solver has t_bound = t_i+1 and the
-   next starts there from its state: the same first-order form (_first_order_rhs), with v_N,
-   v_E and their exact derivatives from the piece, continuous across input samples. Which
-   solver steps are taken depends only on the knots, never on how samples were grouped
-   into offer() calls or when blocks() was called: same bits.
+   fixes one cubic piece per input sample. The fixed pieces are cut into spans, each from
+   a knot to the first knot in a later publish interval (floor(t publish_rate_hz) larger:
+   one knot interval while the input is no faster than the output), and each span is one
+   segment of the integrator's route: its DOP853 solver has t_bound = the span's last knot
+   and the next starts there from its state, with the same first-order form
+   (_first_order_rhs), v_N, v_E and their exact derivatives from the pieces, continuous
+   across input samples. Which solver steps are taken depends only on the knots, never on
+   how samples were grouped into offer() calls or when blocks() was called: same bits.
+   A sample is emitted once its span is closed.
 2. **Causal segment labels.** The file estimator labels knot intervals (``interval_kinds``)
    and merges runs shorter than min_segment_s into the run before (the first run, if short,
    into the one after). A run's label is final once the run has lasted min_segment_s or
@@ -46,9 +49,15 @@ Rules:
    or where V = R U cos(phi) + v_E falls below 1 % of R U (alpha* = v_N / V singular), is
    rejected with a reason, and the follower goes on.
 
-Measured (tests/motion/test_live_follow.py): exact input at 10 Hz and 1 Hz gives the
-scripted heading error within 0.01 deg; 1 Hz input with GNSS-like noise (0.05 kn,
-0.2 deg, 3 m) stays within NOISY figures there.
+Measured (tests/motion/test_live_follow.py, the shipped scenarios shortened): exact input
+gives the scripted heading error within 2.0e-3 deg at 1 Hz and 4e-11 deg at 10 Hz (whose
+output samples fall on the knots), bound 0.01 deg, with the same status. 1 Hz input with
+GNSS-like noise (0.05 kn, 0.2 deg, 3 m; a 1200 s route with a turn and a speed change,
+seeds 1-5) gives at most 0.023 deg of heading error difference and 0.58 nu of Omega
+difference, whatever lag_s (1, 5 s: the knot values are the noisy samples', so their
+differences reach Omega); bounds 0.05 deg and 0.8 nu. offer() + blocks() per sample of
+100 Hz input in steady cruise (10 Hz out, 2 shared cores under load): median 0.6 ms,
+p99 3.6 ms.
 """
 
 from __future__ import annotations
@@ -98,9 +107,9 @@ class LiveSegment(MeasuredSegment):
 
 
 class KnotRoute:
-    """The fixed knot intervals of live motion, one segment each: the route the integrator steps along.
+    """The fixed spans of live motion, one segment each: the route the integrator steps along.
 
-    ``planned[i]`` is knot interval i; those before :meth:`drop_before` are forgotten.
+    ``planned[i]`` is span i; those before :meth:`drop_before` are forgotten.
     """
 
     def __init__(self, start: ShipState, earth: Earth):
@@ -141,7 +150,7 @@ class _Pieces:
 
 
 class _KnotwiseStates:
-    """The integrator's states_at over several knot intervals: one call per interval, joined."""
+    """The integrator's states_at over several spans (``times_s``: their starts): one call per span, joined."""
 
     def __init__(self, integrator, times_s: list):
         self.integrator = integrator
@@ -260,7 +269,11 @@ class LiveFollower:
         self._route: KnotRoute | None = None
         self._scenario: Scenario | None = None
         self._sim: Simulator | None = None
-        self._pieces_done = 0
+        self._pieces_done = 0     # knot intervals labelled
+        self._span_first = 0      # the first knot of the span not yet closed
+        self._span_starts: list = []   # t of each closed span's first knot, s
+        # interval_kinds with no merging: each knot interval's own label.
+        self._raw_labels = dataclasses.replace(self._labels_config, min_segment_s=0.0)
         self._next_k = 0
         self._verdicts: dict = {}
         self._last_real: MotionSample | None = None
@@ -358,46 +371,69 @@ class LiveFollower:
         return self._scenario if self._scenario is not None else self._base
 
     def _take_pieces(self) -> None:
-        """Every newly fixed knot interval: onto the integrator's route, and its raw label to the labels."""
+        """The newly fixed knot intervals: their raw labels to the labels, and every span they close onto
+        the integrator's route (a span: from a knot to the first knot in a later publish interval)."""
         last = self._estimator.knots_fixed - 1
-        for i in range(self._pieces_done, last):
-            v_north, v_east, heading = self._estimator.cubics(i, i + 1)
-            if i == 0:
-                self._lat.append(self._estimator.first.latitude_rad)
-                self._lon.append(self._estimator.first.longitude_rad)
-            start = ShipState(self._lat[i], self._lon[i], float(wrap_2pi(heading.coefficients[3, 0])),
-                              math.hypot(v_north.coefficients[3, 0], v_east.coefficients[3, 0]))
-            motion = MeasuredMotion(v_north, v_east, heading, start)
-            lat = motion.latitudes_at_knots(self.earth)
-            self._lat.append(float(lat[1]))
-            self._lon.append(float(longitudes_at_knots(motion, lat, self.earth)[1]))
-            t0, t1 = self._times[i], self._times[i + 1]
-            piece = MeasuredSegment(i, Segment(SegmentKind.CRUISE, _duration(t0, t1)), t0, start, motion)
-            if self._route is None:
-                self._start_route(start, piece)
-            else:
-                self._route.planned.append(piece)
-            self._labels.add(interval_kinds(v_north.breaks_s, motion, self._labels_config)[0])
-        self._pieces_done = max(self._pieces_done, last)
+        done = self._pieces_done
+        if last <= done:
+            return
+        v_north, v_east, heading = self._estimator.cubics(done, last)
+        motion = MeasuredMotion(v_north, v_east, heading, self._estimator_start())
+        for label in interval_kinds(v_north.breaks_s, motion, self._raw_labels):
+            self._labels.add(label)
+        self._pieces_done = last
+        rate = self._rate_hz
+        for j in range(done + 1, last + 1):
+            if math.floor(self._times[j] * rate) > math.floor(self._times[self._span_first] * rate):
+                self._close_span(self._span_first, j)
+                self._span_first = j
 
-    def _start_route(self, start: ShipState, piece: MeasuredSegment) -> None:
+    def _estimator_start(self) -> ShipState:
+        first = self._estimator.first
+        return ShipState(first.latitude_rad, first.longitude_rad, 0.0, first.speed_mps)
+
+    def _close_span(self, a: int, b: int) -> None:
+        """Knots a..b as one segment of the integrator's route, and the position at its knots."""
+        v_north, v_east, heading = self._estimator.cubics(a, b)
+        if a == 0:
+            self._lat.append(self._estimator.first.latitude_rad)
+            self._lon.append(self._estimator.first.longitude_rad)
+        start = ShipState(self._lat[a], self._lon[a], float(wrap_2pi(heading.coefficients[3, 0])),
+                          math.hypot(v_north.coefficients[3, 0], v_east.coefficients[3, 0]))
+        motion = MeasuredMotion(v_north, v_east, heading, start)
+        lat = motion.latitudes_at_knots(self.earth)
+        self._lat.extend(lat[1:].tolist())
+        self._lon.extend(longitudes_at_knots(motion, lat, self.earth)[1:].tolist())
+        t0, t1 = self._times[a], self._times[b]
+        span = MeasuredSegment(len(self._span_starts), Segment(SegmentKind.CRUISE, _duration(t0, t1)), t0, start,
+                               motion)
+        self._span_starts.append(t0)
+        if self._route is None:
+            self._start_route(start, span)
+        else:
+            self._route.planned.append(span)
+
+    def _start_route(self, start: ShipState, span: MeasuredSegment) -> None:
         self._route = KnotRoute(start, self.earth)
-        self._route.planned.append(piece)
+        self._route.planned.append(span)
         self._scenario = dataclasses.replace(self._base, route=self._route, start=start, segments=())
         # The simulator runs open-ended: the follower itself stops at duration_s.
         self._sim = Simulator(dataclasses.replace(self._scenario, duration_s=0.0))
-        self._sim.gyro = _LiveGyro(self._sim.scenario, self._times)
+        self._sim.gyro = _LiveGyro(self._sim.scenario, self._span_starts)
 
     # -- the output ----------------------------------------------------------------------------
 
     def blocks(self, now_ns: int) -> list[SampleBlock]:
-        """Every SampleBlock whose samples are now final, in order, each sample once (``now_ns``: monotonic ns)."""
+        """Every SampleBlock whose samples are now final, in order, each sample once (``now_ns``: monotonic ns).
+
+        Raises SimulationDiverged, as the scripted mode does, when the compass leaves the small-motion model.
+        """
         self._hold_until(now_ns)
         self._take_pieces()
         final, runs = self._labels.final()
-        if final == 0:
+        if min(final, self._span_first) == 0:
             return []
-        end_k = min(self._first_k_from(self._times[final]), self._last_k + 1)
+        end_k = min(self._first_k_from(self._times[min(final, self._span_first)]), self._last_k + 1)
         out = []
         run_index = 0
         while self._next_k < end_k:
@@ -418,7 +454,7 @@ class LiveFollower:
             k1 = min(max(self._first_k_from(stop_s), k0 + 1), end_k)
             out.append(self._block(run_index, label, first, verdict, k0, k1))
             self._next_k = k1
-        self._route.planned.drop_before(bisect.bisect_right(self._times, (self._next_k - 1) / self._rate_hz) - 1)
+        self._route.planned.drop_before(bisect.bisect_right(self._span_starts, (self._next_k - 1) / self._rate_hz) - 1)
         return out
 
     def _first_k_from(self, t_s: float) -> int:

@@ -47,7 +47,9 @@ SHORT = [
                     'maneuvers.turn_rates_dps': [0.0, r, 0.0, 0.0, 0.0]})
       for h, r in ((45.0, 1.0), (135.0, -1.0), (225.0, 1.0), (315.0, -1.0))],
 ]
-CASES = [(name, over, 1.0) for name, over in SHORT] + [(name, over, 10.0) for name, over in SHORT[6:]]
+# At 10 Hz the same turns with shorter cruises around them (the input costs per sample).
+QUADRANTS_10HZ = [(name, {**over, 'maneuvers.durations_s': [20.0, 90.0, 20.0, 30.0, 30.0]}) for name, over in SHORT[6:]]
+CASES = [(name, over, 1.0) for name, over in SHORT] + [(name, over, 10.0) for name, over in QUADRANTS_10HZ]
 # Noisy 1 Hz input (0.05 kn, 0.2 deg, 3 m), the default window: the module's bounds (measured over
 # five seeds: 0.023 deg and 0.58 nu at most; the knot values are the noisy samples', so their
 # differences reach Omega whatever the window).
@@ -139,12 +141,12 @@ def test_stopped_input_is_held_and_picked_up_again():
     the heading error stays within the exact bound of the scripted run's through the hold and after it,
     and headings keep coming in real time."""
     name, overrides = SHORT[0]
-    scenario = scripted(name, **{**overrides, 'duration_s': 200.0})
+    scenario = scripted(name, **{**overrides, 'duration_s': 120.0})
     expected = run(scenario)
     samples = list(scripted_track(scenario, 10.0).samples())
     follower = LiveFollower(live_scenario(name, overrides), motion_config(live_scenario(name, overrides)
                                                                           .parameter_dict))
-    gap = [s for s in samples if 60.0 <= (s.stamp_ns - EPOCH_NS) / S < 80.0]
+    gap = [s for s in samples if 40.0 <= (s.stamp_ns - EPOCH_NS) / S < 60.0]
     blocks, newest_during_hold = [], []
     for s in samples:
         if gap[0].stamp_ns <= s.stamp_ns <= gap[-1].stamp_ns:
