@@ -102,7 +102,10 @@ class LiveSegment(MeasuredSegment):
 
     def kinematics(self, tau_s):
         """At the stretch's own sample times ``t_s`` (tau_s = t_s - start_time_s): start_time_s + tau_s need
-        not give t_s back bit for bit, and the knot interval a time falls in must not depend on the stretch."""
+        not give t_s back bit for bit, and the knot interval a time falls in must not depend on the stretch.
+        Without ``t_s``, at start_time_s + tau_s (within the stretch's knots)."""
+        if self.t_s is None:
+            return super().kinematics(tau_s)
         return self.motion.kinematics(self.t_s)
 
 
@@ -121,6 +124,25 @@ class KnotRoute:
     def maneuvers_duration_s(self) -> float:
         """The end of the fixed motion, s."""
         return self.planned.end_time_s
+
+
+class LabelledRoute:
+    """The labelled segments of live motion emitted so far: what MessageFactory reads of a route.
+
+    ``planned[i]`` is segment i (its kind, start and index; its duration inf, as live input
+    does not know when a segment will end), from the first block that has a sample of it.
+    """
+
+    def __init__(self, start: ShipState, earth: Earth):
+        self.start = start
+        self.earth = earth
+        self.planned: list = []
+        self.maneuvers_duration_s = 0.0
+
+    def segment_at(self, t_s: float) -> MeasuredSegment:
+        """The segment in progress at ``t_s`` (s), among those emitted."""
+        k = bisect.bisect_right([p.start_time_s for p in self.planned], t_s) - 1
+        return self.planned[max(k, 0)]
 
 
 class _Pieces:
@@ -267,6 +289,7 @@ class LiveFollower:
         self._lat: list = []      # phi at each knot, rad
         self._lon: list = []      # lambda at each knot, rad
         self._route: KnotRoute | None = None
+        self._labelled: LabelledRoute | None = None
         self._scenario: Scenario | None = None
         self._sim: Simulator | None = None
         self._pieces_done = 0     # knot intervals labelled
@@ -367,7 +390,10 @@ class LiveFollower:
 
     @property
     def scenario(self) -> Scenario:
-        """The scenario on the live route so far (what MessageFactory needs); the given one before any motion."""
+        """The scenario on the live route so far (what MessageFactory needs); the given one before any motion.
+
+        Its route is the LabelledRoute of the segments emitted so far, growing as blocks are emitted.
+        """
         return self._scenario if self._scenario is not None else self._base
 
     def _take_pieces(self) -> None:
@@ -416,9 +442,11 @@ class LiveFollower:
     def _start_route(self, start: ShipState, span: MeasuredSegment) -> None:
         self._route = KnotRoute(start, self.earth)
         self._route.planned.append(span)
-        self._scenario = dataclasses.replace(self._base, route=self._route, start=start, segments=())
-        # The simulator runs open-ended: the follower itself stops at duration_s.
-        self._sim = Simulator(dataclasses.replace(self._scenario, duration_s=0.0))
+        self._labelled = LabelledRoute(start, self.earth)
+        self._scenario = dataclasses.replace(self._base, route=self._labelled, start=start, segments=())
+        # The simulator runs open-ended on the spans: the follower itself stops at duration_s.
+        self._sim = Simulator(dataclasses.replace(self._base, route=self._route, start=start, segments=(),
+                                                  duration_s=0.0))
         self._sim.gyro = _LiveGyro(self._sim.scenario, self._span_starts)
 
     # -- the output ----------------------------------------------------------------------------
@@ -474,6 +502,9 @@ class LiveFollower:
         motion = MeasuredMotion(v_north, v_east, heading, ShipState(self._lat[a], self._lon[a], 0.0, 0.0))
         planned = LiveSegment(index, Segment(label, math.inf, turn_rate_rad_s), self._times[first],
                               ShipState(self._lat[first], self._lon[first], 0.0, 0.0), motion, judged, turn_unstable, t)
+        if index == len(self._labelled.planned):
+            self._labelled.planned.append(dataclasses.replace(planned, t_s=None))
+        self._labelled.maneuvers_duration_s = float(t[-1])
         return self._sim.block(planned, ks, t)
 
     def _turn_verdict(self, index: int, first: int, i: int, end: int) -> tuple | None:

@@ -23,6 +23,7 @@ from gyrocompass_sim.motion.live_follow import LiveFollower
 from gyrocompass_sim.motion.samples import MotionSample
 from gyrocompass_sim.sim.params import ConfigError, KNOT_MPS
 from gyrocompass_sim.sim.simulator import SampleBlock
+from gyrocompass_sim.wire.messages import MessageFactory
 from tests.motion.test_equivalence import (EXACT_BOUND_DEG, NO_MANEUVERS, heading_error_difference_deg, run,
                                            scripted)
 from tests.motion.tracks import EPOCH_NS, noisy, scripted_track
@@ -167,6 +168,20 @@ def test_stopped_input_is_held_and_picked_up_again():
     assert heading_error_difference_deg(got, expected).max() < EXACT_BOUND_DEG
     assert np.array_equal(got['status'], expected['status'][:got['t_s'].size])
     assert follower.accepted == len(samples) - len(gap) and follower.rejected == 0
+
+
+def test_the_blocks_encode_with_the_stamps_of_the_motion_they_come_from():
+    """MessageFactory takes the follower's scenario and blocks as they are: sample k is stamped
+    epoch + k / publish_rate_hz, the epoch being the first input sample's stamp."""
+    name, overrides = SHORT[0]
+    scenario = scripted(name, **{**overrides, 'duration_s': 30.0})
+    follower, blocks = follow(live_scenario(name, overrides), scripted_track(scenario, 1.0).samples())
+    factory = MessageFactory(follower.scenario, follower.epoch_ns)
+    stamps = [stamp for b in blocks for stamp in factory.encode(b).stamps_ns]
+    assert stamps == [EPOCH_NS + k * 100_000_000 for k in range(len(stamps))]
+    assert len(stamps) > 250
+    assert [(p.index, p.segment.kind, p.segment.duration_s) for p in follower.scenario.route.planned] == [
+        (0, 'cruise', math.inf)]
 
 
 def straight_at(latitude_deg: float, speed_kn: float, course_deg: float, n: int = 3) -> list:
