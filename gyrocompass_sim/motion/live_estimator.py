@@ -24,6 +24,7 @@ rule of :func:`gyrocompass_sim.motion.estimator.true_heading_samples`, causal).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import bisect
 import math
 
 import numpy as np
@@ -132,14 +133,12 @@ class LiveEstimator:
 
     def _window(self, k: int) -> tuple:
         """[lo, hi) of the samples in knot k's window."""
-        t = self._t
-        lo = k
-        while lo > 0 and (t[k] - t[lo - 1] <= self.config.lag_s or lo == k):
-            lo -= 1
-        hi = k + 1
-        while hi < len(t) and (t[hi] - t[k] <= self.config.lag_s or hi == k + 1):
-            hi += 1
-        return lo, hi
+        t, tk, lag = self._t, self._t[k], self.config.lag_s
+        # Bisection on the same comparisons a scan would make (t_k - t_j <= lag, t_j - t_k <= lag):
+        # the times increase, so each holds on one contiguous run next to k.
+        lo = bisect.bisect_left(t, -lag, 0, k, key=lambda x: -(tk - x))
+        hi = bisect.bisect_right(t, lag, k + 1, len(t), key=lambda x: x - tk)
+        return min(lo, max(k - 1, 0)), min(max(hi, k + 2), len(t))
 
     def _window_complete(self, k: int) -> bool:
         """Whether knot k's window can no longer grow: a sample after it has arrived."""

@@ -40,11 +40,14 @@ Rules:
    frozen-time verdict of the open-ended cruise.
 4. **Hold on stale input.** After motion.timeout_s of arrival time with no accepted
    sample, the last motion is held: synthetic samples at the last input spacing, stamps =
-   last stamp + elapsed arrival time, constant velocity and heading, the position dead
-   reckoned, are fed to the estimator, so headings keep coming at the publish rate and
-   ``holding`` is True. A sample that returns is screened against the last real one and
-   continues from the held motion; one whose stamp is not after the held motion is
-   rejected with a reason.
+   last stamp + elapsed arrival time - timeout_s, constant velocity and heading, the
+   position dead reckoned, are fed to the estimator, so headings keep coming at the
+   publish rate, timeout_s + the estimator's lag behind real time, and ``holding`` is
+   True. (Held after a turn, the motion changes label: like any change of label that
+   delays output by up to min_segment_s.) Running timeout_s behind lets input that
+   returns with stamps up to timeout_s late land after the held motion; it is screened
+   against the last real sample and continues from the held motion, and a sample whose
+   stamp is not after the held motion is rejected with a reason.
 5. **Refusals.** As the scripted mode refuses a route: a sample at |latitude| >= 89.9 deg,
    or where V = R U cos(phi) + v_E falls below 1 % of R U (alpha* = v_N / V singular), is
    rejected with a reason, and the follower goes on.
