@@ -161,7 +161,7 @@ class _Pieces:
 
     def __getitem__(self, i: int):
         if i < self._offset:
-            raise IndexError(f'knot interval {i} is forgotten')
+            raise IndexError(f'span {i} is forgotten')
         return self._items[i - self._offset]
 
     def append(self, piece: MeasuredSegment) -> None:

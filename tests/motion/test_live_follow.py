@@ -112,8 +112,17 @@ def test_exact_live_input_gives_the_scripted_heading_error_and_status(name, over
     assert follower.epoch_ns == EPOCH_NS and follower.rejected == 0
 
 
-def test_when_blocks_are_polled_does_not_change_a_bit(turn_then_speed_change):
-    _, _, track, scenario = turn_then_speed_change
+def twenty_hz_input():
+    """(track, live scenario): 20 Hz input to a 10 Hz compass, so that the integrator's spans hold two knots."""
+    name, overrides = QUADRANTS_10HZ[1]
+    overrides = {**overrides, 'maneuvers.durations_s': [20.0, 30.0, 20.0, 10.0, 20.0]}
+    track = scripted_track(scripted(name, **{**overrides, 'publish_rate_hz': 20.0}), 20.0)
+    return track, live_scenario(name, overrides)
+
+
+@pytest.mark.parametrize('input_hz', [1.0, 20.0])
+def test_when_blocks_are_polled_does_not_change_a_bit(turn_then_speed_change, input_hz):
+    _, _, track, scenario = turn_then_speed_change if input_hz == 1.0 else (None, None, *twenty_hz_input())
     _, each = follow(scenario, track.samples(), poll_every=1)
     _, once = follow(scenario, track.samples())
     a, b = columns(each), columns(once)
