@@ -59,8 +59,8 @@ GNSS-like noise (0.05 kn, 0.2 deg, 3 m; a 1200 s route with a turn and a speed c
 seeds 1-5) gives at most 0.023 deg of heading error difference and 0.58 nu of Omega
 difference, whatever lag_s (1, 5 s: the knot values are the noisy samples', so their
 differences reach Omega); bounds 0.05 deg and 0.8 nu. offer() + blocks() per sample of
-100 Hz input in steady cruise (10 Hz out, 2 shared cores under load): median 0.6 ms,
-p99 3.6 ms.
+100 Hz input in steady cruise, 10 Hz out: median 0.65 ms, p99 3.1 ms of the thread's CPU
+time (wall clock p99 3.6 to 13.5 ms, on 2 cores shared by five busy processes).
 """
 
 from __future__ import annotations
