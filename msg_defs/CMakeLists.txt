@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GyroState.msg"
   "msg/ShipMotion.msg"
   "msg/StabilityReport.msg"
+  "msg/RecorderWritten.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -17,9 +17,11 @@ once the writer is closed, ``metadata.yaml``. Each MCAP file has
   and ``ROS_DISTRO``.
 
 Durability: the writer ends the chunk in progress (and hands it to the OS) whenever it holds
-``flush_interval_ns`` of message log time, or ``chunk_size`` bytes; :meth:`BagWriter.flush_if_due`
-does the same from a timer when messages stop coming. A killed writer therefore loses at most
-the chunk in progress, and ``gyrocompass check --salvage`` rebuilds the rest.
+``flush_interval_ns`` of message log time, ``chunk_size`` bytes or ``chunk_max_messages``
+messages; :meth:`BagWriter.flush_if_due` does the same from a timer when messages stop coming.
+A killed writer therefore loses at most the chunk in progress, and ``gyrocompass check
+--salvage`` rebuilds the rest. :attr:`BagWriter.chunks_ended` counts the chunks handed to the
+OS, so that a recorder can tell its publishers what is on disk.
 
 Splitting: a new file starts before a message whose log time is ``split_max_duration_ns`` or
 more after the first message of the current file, or at the first chunk boundary at which the
@@ -178,6 +180,8 @@ class BagWriter:
             (0: never).
         flush_interval_ns: end the chunk in progress once it spans this much log time.
         chunk_size: end the chunk in progress once it holds this many uncompressed bytes.
+        chunk_max_messages: end the chunk in progress once it holds this many messages
+            (0: no limit).
         compression: chunk compression, ``zstd`` (rosbag2's choice for MCAP), ``lz4`` or
             ``none``.
         metadata_records: further MCAP metadata records (name -> map) written at the start
@@ -188,13 +192,13 @@ class BagWriter:
     def __init__(self, bag_dir: Path | str, *, config: Mapping[str, object] | None = None,
                  split_max_bytes: int = 0, split_max_duration_ns: int = 0,
                  flush_interval_ns: int = 1_000_000_000, chunk_size: int = 1 << 20,
-                 compression: str = 'zstd',
+                 chunk_max_messages: int = 0, compression: str = 'zstd',
                  metadata_records: Mapping[str, Mapping[str, str]] | None = None,
                  name: str | None = None) -> None:
         if split_max_bytes < 0 or split_max_duration_ns < 0:
             raise ValueError('split limits must be >= 0 (0 means no split)')
-        if flush_interval_ns <= 0 or chunk_size <= 0:
-            raise ValueError('flush_interval_ns and chunk_size must be > 0')
+        if flush_interval_ns <= 0 or chunk_size <= 0 or chunk_max_messages < 0:
+            raise ValueError('flush_interval_ns and chunk_size must be > 0, chunk_max_messages >= 0')
         compressions = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                         'none': CompressionType.NONE}
         if compression not in compressions:
@@ -216,6 +220,8 @@ class BagWriter:
         self._split_max_duration_ns = split_max_duration_ns
         self._flush_interval_ns = flush_interval_ns
         self._chunk_size = min(chunk_size, split_max_bytes) if split_max_bytes else chunk_size
+        self._chunk_max_messages = chunk_max_messages or _NEVER
+        self._chunks_ended = 0
         self._compression = compressions[compression]
         self._topics: dict[str, _Topic] = {}
         self._topic_counts: dict[str, int] = {}
@@ -260,8 +266,11 @@ class BagWriter:
         self._register(self._file, topic)
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None, sequence: int = 0) -> None:
-        """Write one serialized (CDR) message; ``log_time_ns`` is the receive time."""
+              publish_time_ns: int | None = None, sequence: int = 0) -> bool:
+        """Write one serialized (CDR) message; ``log_time_ns`` is the receive time.
+
+        Returns whether the message is in a complete chunk already (this write ended its chunk).
+        """
         if log_time_ns >= self._split_deadline_ns:
             self._split_for(log_time_ns)
         file = self._file
@@ -285,8 +294,12 @@ class BagWriter:
             self._chunk_open = True
             self._flush_deadline_ns = log_time_ns + self._flush_interval_ns
         self._pending_bytes += len(data) + _MESSAGE_RECORD_OVERHEAD_BYTES
-        if self._pending_bytes >= self._chunk_size or log_time_ns >= self._flush_deadline_ns:
+        self._pending_messages += 1
+        if self._pending_bytes >= self._chunk_size or log_time_ns >= self._flush_deadline_ns or \
+                self._pending_messages >= self._chunk_max_messages:
             self._end_chunk()
+            return True
+        return False
 
     def flush(self) -> None:
         """End the chunk in progress now and hand the file's bytes to the OS."""
@@ -372,6 +385,15 @@ class BagWriter:
         return self._closed
 
     @property
+    def chunks_ended(self) -> int:
+        """How many times the messages written so far were all handed to the OS (chunk ends, file ends).
+
+        Once it has grown past its value after a write, that message is in a complete chunk,
+        which a killed process does not lose.
+        """
+        return self._chunks_ended
+
+    @property
     def message_count(self) -> int:
         return sum(self._topic_counts.values()) + (
             self._file.message_count if self._file else 0)
@@ -418,6 +440,7 @@ class BagWriter:
         self._file = file
         self._chunk_open = False
         self._pending_bytes = 0
+        self._pending_messages = 0
         self._flush_deadline_ns = _NEVER
         self._split_deadline_ns = _NEVER
 
@@ -438,8 +461,10 @@ class BagWriter:
         file = self._file
         assert file is not None
         file.mcap.flush()
+        self._chunks_ended += 1
         self._chunk_open = False
         self._pending_bytes = 0
+        self._pending_messages = 0
         self._flush_deadline_ns = _NEVER
         if self._split_max_bytes and file.message_count and \
                 file.stream.tell() >= self._split_max_bytes:
@@ -474,6 +499,7 @@ class BagWriter:
         file.stream.flush()
         os.fsync(file.stream.fileno())
         file.stream.close()
+        self._chunks_ended += 1
 
 
 def nanoseconds(seconds: float) -> int:

@@ -4,7 +4,8 @@ Parameters (see gyrocompass_sim.sim.params) -> a validated Scenario (on the meas
 of ``motion.track_file`` for ``motion.source`` track) -> the Simulator -> MessageFactory ->
 publishers. Stamps are simulation time: the epoch (a track's first fix) plus k / rate.
 With real_time_factor 1 samples go out on the wall clock; with 0 as fast as the
-subscribers take them (the node waits for reliable subscribers to acknowledge).
+subscribers take them (the node waits for reliable subscribers to acknowledge, and for every
+recorder to have on disk all but a window of what it published: nodes/written_watermark.py).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from gyrocompass_sim.wire.messages import MessageFactory, to_time
 from gyrocompass_sim.nodes.qos_profiles import PACING_SAMPLES, topic_qos, use_fast_heartbeat
 from gyrocompass_sim.nodes.entry import run_node, stop_requested
 from gyrocompass_sim.nodes.ros_parameters import declare_and_read, init_node
+from gyrocompass_sim.nodes.written_watermark import RecorderPacing
 from gyrocompass_sim.wire.nmea import UdpSender
 from gyrocompass_sim.motion.follow import follow_track_file
 from gyrocompass_sim.sim.scenario import Scenario, scenario_from_parameters
@@ -89,6 +91,7 @@ class GyrocompassNode(Node):
         self.published = {name: 0 for name in self.pubs}
         self._corrector_changed = False
         self._ack_timeout_s = ACK_TIMEOUT_S
+        self._recorder_pacing = RecorderPacing(self, stop_requested)
         self.get_logger().info(
             f'model {s.model}, {s.publish_rate_hz:g} Hz, real_time_factor {s.real_time_factor:g}, '
             f'duration {s.duration_s:g} s, {len(s.segments)} manoeuvre segment(s), config {s.config_hash()[:12]}')
@@ -144,6 +147,9 @@ class GyrocompassNode(Node):
                 elif since_ack >= PACING_SAMPLES:
                     executor.spin_once(timeout_sec=0.0)
                     self._wait_for_subscribers()
+                    if self.reliable:  # an acknowledgement is not a write: also wait for the recorders' disks
+                        self._recorder_pacing.wait(executor, self.published[self.factory_names.heading],
+                                                   self.published)
                     since_ack = 0
                 since_ack += 1
                 if not self._publish_sample(encoded.sample_records(i)):

@@ -18,8 +18,13 @@ each namespace NS of ``compass_namespaces``, every topic under ``NS/gyrocompass/
 the parameters of ``NS/gyrocompass_node`` go into the record ``gyrocompass_sim.config@NS``.
 
 The bag flushes its chunk in progress at least every ``flush_interval_s`` (of log time, and on a
-timer when messages stop), so a killed recorder loses at most that; SIGINT and SIGTERM finish
-the bag (summary, footer, metadata.yaml) and exit with status 0.
+timer when messages stop) and every ``RECORDER_CHUNK_MESSAGES`` messages, so a killed recorder
+loses at most that of what it had received; SIGINT and SIGTERM finish the bag (summary, footer,
+metadata.yaml) and exit with status 0. After every chunk it hands to the OS it publishes on
+``/gyrocompass/recorder/written`` what it has on disk (per topic, the publication sequence number
+of the newest message written), by which gyrocompass_node running faster than real time keeps
+within a window of the disk (gyrocompass_sim.nodes.written_watermark): so what a kill loses is
+bounded in what was published, too.
 
 Example::
 
@@ -34,6 +39,7 @@ import datetime
 import functools
 import sys
 import time
+import uuid
 import warnings
 from pathlib import Path
 from typing import Any
@@ -49,6 +55,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from gyrocompass_sim.sim import topics as topic_names
 from gyrocompass_sim.sim import params
+from gyrocompass_sim.nodes.written_watermark import RECORDER_CHUNK_MESSAGES, written_qos
 from gyrocompass_sim.nodes.ros_parameters import (ROS_OWN_PARAMETERS, declare_and_read, init_node, init_ros,
                                                   node_creation_error)
 from gyrocompass_sim.sim.params import ConfigError
@@ -172,9 +179,19 @@ class RecorderNode(Node):
         self.writer = BagWriter(
             output, split_max_bytes=config.split_max_bytes,
             split_max_duration_ns=nanoseconds(config.split_max_duration_s),
-            flush_interval_ns=nanoseconds(config.flush_interval_s))
+            flush_interval_ns=nanoseconds(config.flush_interval_s),
+            chunk_max_messages=RECORDER_CHUNK_MESSAGES)
         self._recorded: dict[str, Any] = {}
-        self._skipped: set[str] = set()
+        # The recorders' acknowledgements describe the recording, not the run.
+        self._skipped: set[str] = {topic_names.RECORDER_WRITTEN}
+        self._flush_interval_s = config.flush_interval_s
+        # Two recorders may share a node name; their acknowledgements must not.
+        self._identity = f'{self.get_fully_qualified_name()}#{uuid.uuid4().hex[:12]}'
+        self._pending_sequences: dict[str, int] = {}  # of the messages in the chunk in progress
+        self._written_sequences: dict[str, int] = {}  # of the newest message on disk, per topic
+        self._written_pub = self.create_publisher(message_class(topic_names.RECORDER_WRITTEN_TYPE),
+                                                  topic_names.RECORDER_WRITTEN, written_qos())
+        self._announce_written()
         self._configs = {name: _ConfigRequest(name) for name in dict.fromkeys(config_nodes)}
         self._now_ns = self.get_clock().now
         self._stopped_at_ns: int | None = None  # system time of the stop signal
@@ -194,7 +211,8 @@ class RecorderNode(Node):
     # --- graph discovery ------------------------------------------------------------------
 
     def _on_timer(self) -> None:
-        self.writer.flush_if_due(self._now_ns().nanoseconds)
+        if self.writer.flush_if_due(self._now_ns().nanoseconds):
+            self._announce_written()
         self._discover()
         for request in self._configs.values():
             if request.state == 'waiting':
@@ -238,8 +256,26 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         if self._stopped_at_ns is not None and info.get('received_timestamp', 0) > self._stopped_at_ns:
             return  # arrived after the stop signal: the recording has ended
-        self.writer.write(topic, data, self._now_ns().nanoseconds,
-                          info.get('source_timestamp') or None)
+        chunks = self.writer.chunks_ended
+        on_disk = self.writer.write(topic, data, self._now_ns().nanoseconds,
+                                    info.get('source_timestamp') or None)
+        sequence = info.get('publication_sequence_number', 0)
+        if on_disk:
+            self._pending_sequences[topic] = sequence
+        if self.writer.chunks_ended != chunks:  # a chunk or file ended: all before this message is on disk
+            self._announce_written()
+        if not on_disk:
+            self._pending_sequences[topic] = sequence
+
+    def _announce_written(self) -> None:
+        """Publish what is on disk now: the messages of the chunk just ended join what was."""
+        self._written_sequences.update(self._pending_sequences)
+        self._pending_sequences.clear()
+        msg = self._written_pub.msg_type(recorder=self._identity,
+                                         flush_interval_s=self._flush_interval_s,
+                                         topics=list(self._written_sequences),
+                                         sequences=list(self._written_sequences.values()))
+        self._written_pub.publish(msg)
 
     def stop_at(self, system_time_ns: int) -> None:
         """From now on, take only messages DDS received before ``system_time_ns`` (the stop signal)."""

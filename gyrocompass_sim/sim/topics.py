@@ -29,6 +29,10 @@ HEADING_MONITOR_NMEA_RELATIVE = 'heading_monitor/nmea'
 MOTION = '/ship/motion'
 DIAGNOSTICS = '/diagnostics'
 CLOCK = '/clock'
+# Each recorder_node's acknowledgement of what it has on disk (gyrocompass_msgs/RecorderWritten),
+# which gyrocompass_node paces itself by when it runs faster than real time; never recorded.
+RECORDER_WRITTEN = '/gyrocompass/recorder/written'
+RECORDER_WRITTEN_TYPE = 'gyrocompass_msgs/msg/RecorderWritten'
 
 HEADING_TYPE = 'gyrocompass_msgs/msg/Heading'
 IMU_TYPE = 'sensor_msgs/msg/Imu'

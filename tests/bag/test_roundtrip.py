@@ -254,3 +254,35 @@ def test_chunks_span_at_most_the_flush_interval(tmp_path, interval_ns):
         chunks = make_reader(stream).get_summary().chunk_indexes
     assert len(chunks) == math.ceil(100 * 10_000_000 / interval_ns)
     assert all(c.message_end_time - c.message_start_time <= interval_ns for c in chunks)
+
+
+
+@pytest.mark.parametrize('max_messages', [1, 7, 40])
+def test_chunks_hold_at_most_chunk_max_messages(tmp_path, max_messages):
+    # 100 messages within one flush interval: only the message limit ends chunks, and the
+    # last one ends with the file.
+    _write_heading_bag(tmp_path / 'b', 100, 1_000, chunk_max_messages=max_messages)
+    with open(tmp_path / 'b' / 'b_0.mcap', 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert len(summary.chunk_indexes) == math.ceil(100 / max_messages)
+    assert summary.statistics.message_count == 100
+
+
+# Messages 1 us apart, chunks of 4; with splits every 25 us the second file starts at message 25,
+# and its first chunk ends at message 28.
+@pytest.mark.parametrize('split_max_duration_ns, complete, files', [
+    (0, [3, 7, 11, 15, 19, 23, 27], 1),
+    (25_000, [3, 7, 11, 15, 19, 23, 28], 2),
+])
+def test_write_says_when_its_message_is_in_a_complete_chunk(tmp_path, split_max_duration_ns, complete, files):
+    # write() is True exactly for the message that ended its chunk; chunks_ended counts every
+    # time all earlier messages reached the OS: chunk ends and file ends.
+    with BagWriter(tmp_path / 'b', chunk_max_messages=4, split_max_duration_ns=split_max_duration_ns) as writer:
+        writer.add_topic('/gyrocompass/heading', 'gyrocompass_msgs/msg/Heading')
+        returned, ended = [], []
+        for s in samples(30, period_ns=1_000, topic_types={'/gyrocompass/heading': 'gyrocompass_msgs/msg/Heading'}):
+            returned.append(writer.write(s.topic, serialize_message(s.message), s.stamp_ns))
+            ended.append(writer.chunks_ended)
+    assert [k for k, done in enumerate(returned) if done] == complete
+    assert ended[-1] == len(complete) + files - 1
+    assert len(list((tmp_path / 'b').glob('b_*.mcap'))) == files

@@ -13,17 +13,30 @@ timer if messages stop). At the kill at time T, the chunk in progress started le
 F + one sample period before T (else the message closing it would have come), and the chunk
 before it ended at most one sample period before that. So every message received earlier than
 T - F - 2/rate is in a complete chunk, and salvage must keep it.
+
+At ``real_time_factor`` 0 the node runs as fast as its subscribers take its messages, and
+what a subscriber acknowledges is only in its process: there the promise is about what was
+*published*, checked against a witness, a second recorder that is not killed. The node waits
+for every recorder to have on disk all but WINDOW_SAMPLES of what it published
+(gyrocompass_sim.nodes.written_watermark), so at a kill at T at most WINDOW_SAMPLES +
+PACING_SAMPLES samples are lost: every sample the witness holds that is older than that, in
+simulated time, than the newest sample published before T is in the salvaged bag. In wall time,
+every message published before T - F - SCHEDULING_S is.
 """
 
 import os
 from pathlib import Path
+import random
 import signal
+import struct
 import subprocess
 import sys
 import time
 
 import pytest
 
+from gyrocompass_sim.nodes.qos_profiles import PACING_SAMPLES
+from gyrocompass_sim.nodes.written_watermark import WINDOW_SAMPLES
 from gyrocompass_sim.processes import stop_process
 
 REPO = Path(__file__).resolve().parents[2]
@@ -125,3 +138,100 @@ def test_salvage_after_kill_loses_at_most_the_flush_interval(killed_recording, t
     assert len(sequences['/gyrocompass/state']) > 1.5 * RATE_HZ
     lost_s = (killed_at_ns - max(last_ns.values())) * 1e-9
     assert 0.0 <= lost_s <= FLUSH_INTERVAL_S + 2.0 / RATE_HZ + SCHEDULING_S, lost_s
+
+
+# At real_time_factor 0, 10 Hz (config/default.yaml): the recorder under test is killed at a seeded
+# random moment between KILL_AFTER_S after its first write; the witness records on past the kill.
+FAST_RATE_HZ = 10.0
+KILL_AFTER_S = (0.5, 3.0)
+WITNESS_AFTER_KILL_S = 1.0
+STAMPED_TOPICS = ('/gyrocompass/heading', '/gyrocompass/imu', '/gyrocompass/state', '/ship/motion')
+NODE_TOPICS = STAMPED_TOPICS + ('/gyrocompass/nmea',)
+
+
+def stamp_ns_of(data: bytes) -> int:
+    """The header stamp of a stamped message: sec (int32), nanosec (uint32) after the CDR encapsulation."""
+    sec, nanosec = struct.unpack_from('<iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def recorder(bag: Path, env: dict) -> subprocess.Popen:
+    return subprocess.Popen([str(LIB / 'recorder_node'), '--ros-args', '-p', f'output:={bag}',
+                             '-p', f'flush_interval_s:={FLUSH_INTERVAL_S}'], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+# A few seeds here; `make soak` runs many (RECORDER_KILL_SEEDS=1,2,...).
+SEEDS = [int(seed) for seed in os.environ.get('RECORDER_KILL_SEEDS', '11,12').split(',')]
+
+
+@pytest.fixture(params=SEEDS, ids=lambda seed: f'seed{seed}')
+def killed_fast_recording(request, tmp_path):
+    """(killed bag, witness bag, kill time on the system clock) of a run at real_time_factor 0."""
+    bag, witness_bag = tmp_path / 'killed', tmp_path / 'witness'
+    kill_after_s = random.Random(request.param).uniform(*KILL_AFTER_S)
+    env = dict(os.environ)  # tests/conftest.py: loopback, a domain of this run's own
+    killed, witness = recorder(bag, env), recorder(witness_bag, env)
+    # Both recorders subscribed to every topic before the first sample.
+    node = subprocess.Popen([str(LIB / 'gyrocompass_node'), '--ros-args', '--params-file',
+                             str(REPO / 'config/default.yaml'), '-p', f'publish_rate_hz:={FAST_RATE_HZ}',
+                             '-p', 'real_time_factor:=0.0', '-p', 'duration_s:=86400.0',
+                             '-p', 'wait_for_subscribers:=2'], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        mcap = bag / 'killed_0.mcap'
+        deadline = time.monotonic() + 60.0
+        while not (mcap.exists() and mcap.stat().st_size > first_size(mcap)) and time.monotonic() < deadline:
+            assert killed.poll() is None and witness.poll() is None, killed.stderr.read() + witness.stderr.read()
+            time.sleep(0.02)
+        assert time.monotonic() < deadline, 'the recorder wrote nothing in 60 s'
+        time.sleep(kill_after_s)
+        assert node.poll() is None, node.stderr.read()
+        killed_at_ns = time.time_ns()
+        killed.send_signal(signal.SIGKILL)
+        killed.wait(timeout=10)
+        time.sleep(WITNESS_AFTER_KILL_S)
+        assert stop_process(witness) == 0, witness.stderr.read()
+    finally:
+        stop_process(killed, signal.SIGKILL)
+        stop_process(witness)
+        stop_process(node)
+        for proc in (killed, witness, node):
+            proc.stderr.close()
+    return bag, witness_bag, killed_at_ns
+
+
+def node_messages(bag: Path) -> list:
+    from gyrocompass_sim.bag.reader import BagReader
+
+    with BagReader(bag) as reader:
+        return [m for m in reader.messages() if m.topic in NODE_TOPICS]
+
+
+def test_a_killed_recorder_loses_at_most_the_window_of_what_was_published(killed_fast_recording, tmp_path):
+    bag, witness_bag, killed_at_ns = killed_fast_recording
+    out = tmp_path / 'salvaged'
+    salvaged = gyrocompass('check', '--salvage', str(bag), '--out', str(out))
+    assert salvaged.returncode == 0, salvaged.stdout + salvaged.stderr  # salvaged, and the result checked
+
+    witnessed = node_messages(witness_bag)
+    kept = {(m.topic, m.data) for m in node_messages(out)}
+    # The witness holds every sample from the first on; the salvaged bag a run of them without a hole.
+    for messages in (witnessed, node_messages(out)):
+        states = [sequence_of(m.data) for m in messages if m.topic == '/gyrocompass/state']
+        assert states == list(range(len(states)))
+    published = [m for m in witnessed if m.publish_time_ns <= killed_at_ns]
+    newest_stamp_ns = max(stamp_ns_of(m.data) for m in published if m.topic in STAMPED_TOPICS)
+
+    lost = [m for m in published if (m.topic, m.data) not in kept]
+    oldest_lost_stamp_ns = min((stamp_ns_of(m.data) for m in lost if m.topic in STAMPED_TOPICS),
+                               default=newest_stamp_ns)
+    lost_sim_s = (newest_stamp_ns - oldest_lost_stamp_ns) * 1e-9
+    lost_wall_s = (killed_at_ns - min(m.publish_time_ns for m in lost)) * 1e-9 if lost else 0.0
+    print(f'lost {len(lost)} of {len(published)} messages published before the kill: '
+          f'{lost_sim_s:.1f} s simulated, {lost_wall_s:.3f} s of wall time')
+    # Simulated time: a window and the pacing step published after the last wait.
+    assert lost_sim_s <= (WINDOW_SAMPLES + PACING_SAMPLES) / FAST_RATE_HZ
+    assert lost_wall_s <= FLUSH_INTERVAL_S + SCHEDULING_S
+    # What the salvaged bag holds is what was published, as the witness has it.
+    assert kept <= {(m.topic, m.data) for m in witnessed}
