@@ -102,8 +102,10 @@ demo: setup
 bench: setup
 	$(ROS_ENV) && python -m bench
 
+# Then the kill -9 bound of a recorder at 20 random moments (make test runs 2).
 soak: setup
 	$(ROS_ENV) && python -m bench.soak
+	$(ROS_ENV) && RECORDER_KILL_SEEDS=$$(seq -s, 1 20) python -m pytest tests/faults/test_recorder_kill.py -q -k window
 
 clean:
 	rm -rf build install log
