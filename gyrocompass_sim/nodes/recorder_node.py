@@ -17,9 +17,10 @@ services once it is seen, go into the bag as the ``gyrocompass_sim.config`` meta
 each namespace NS of ``compass_namespaces``, every topic under ``NS/gyrocompass/`` is recorded and
 the parameters of ``NS/gyrocompass_node`` go into the record ``gyrocompass_sim.config@NS``.
 
-The bag flushes its chunk in progress at least every ``flush_interval_s`` (of log time, and on a
-timer when messages stop) and every ``RECORDER_CHUNK_MESSAGES`` messages, so a killed recorder
-loses at most that of what it had received; SIGINT and SIGTERM finish the bag (summary, footer,
+The bag flushes its chunk in progress at least every ``flush_interval_s`` (of log time, and of
+wall time on a timer, also when log time is simulation time that stands still) and every
+``RECORDER_CHUNK_MESSAGES`` messages, so a killed recorder loses at most that of what it had
+received; SIGINT and SIGTERM finish the bag (summary, footer,
 metadata.yaml) and exit with status 0. After every chunk it hands to the OS it publishes on
 ``/gyrocompass/recorder/written`` what it has on disk (per topic, the publication sequence number
 of the newest message written), by which gyrocompass_node running faster than real time keeps
@@ -188,6 +189,7 @@ class RecorderNode(Node):
         # Two recorders may share a node name; their acknowledgements must not.
         self._identity = f'{self.get_fully_qualified_name()}#{uuid.uuid4().hex[:12]}'
         self._pending_sequences: dict[str, int] = {}  # of the messages in the chunk in progress
+        self._chunk_started_s: float | None = None  # monotonic time of its first message
         self._written_sequences: dict[str, int] = {}  # of the newest message on disk, per topic
         self._written_pub = self.create_publisher(message_class(topic_names.RECORDER_WRITTEN_TYPE),
                                                   topic_names.RECORDER_WRITTEN, written_qos())
@@ -211,7 +213,15 @@ class RecorderNode(Node):
     # --- graph discovery ------------------------------------------------------------------
 
     def _on_timer(self) -> None:
-        if self.writer.flush_if_due(self._now_ns().nanoseconds):
+        # Log time may be simulation time, which runs faster than the wall clock or stands still
+        # (a paused or waiting node): the chunk in progress also ends a flush interval of wall
+        # time after its first message.
+        ended = self.writer.flush_if_due(self._now_ns().nanoseconds)
+        if not ended and self._chunk_started_s is not None and not self.writer.closed and \
+                time.monotonic() - self._chunk_started_s >= self._flush_interval_s:
+            self.writer.flush()
+            ended = True
+        if ended:
             self._announce_written()
         self._discover()
         for request in self._configs.values():
@@ -266,11 +276,14 @@ class RecorderNode(Node):
             self._announce_written()
         if not on_disk:
             self._pending_sequences[topic] = sequence
+            if self._chunk_started_s is None:
+                self._chunk_started_s = time.monotonic()
 
     def _announce_written(self) -> None:
         """Publish what is on disk now: the messages of the chunk just ended join what was."""
         self._written_sequences.update(self._pending_sequences)
         self._pending_sequences.clear()
+        self._chunk_started_s = None
         msg = self._written_pub.msg_type(recorder=self._identity,
                                          flush_interval_s=self._flush_interval_s,
                                          topics=list(self._written_sequences),

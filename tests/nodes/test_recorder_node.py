@@ -160,6 +160,66 @@ def test_log_time_is_simulation_time_with_use_sim_time(simulation, tmp_path):
         assert reader.config is None
 
 
+def test_a_chunk_reaches_the_disk_and_is_acknowledged_within_a_flush_interval_of_wall_time(simulation, tmp_path):
+    # Log time is simulation time here, and /clock stands still after its first tick (a paused
+    # node): the chunk holding the 5 messages still ends by the wall clock, and the recorder says so
+    # on /gyrocompass/recorder/written with the publication sequence number of the 5th.
+    from gyrocompass_sim.nodes.written_watermark import written_qos
+    from gyrocompass_sim.sim import topics
+
+    topic = '/rec_written/heading'
+    heading = simulation.publisher('gyrocompass_msgs/msg/Heading', topic)
+    clock = simulation.publisher('rosgraph_msgs/msg/Clock', '/clock')
+    acknowledged = []
+    with simulation.lock:
+        ack_sub = simulation.node.create_subscription(
+            message_class(topics.RECORDER_WRITTEN_TYPE), topics.RECORDER_WRITTEN,
+            lambda m: acknowledged.append((time.monotonic(), m)), written_qos())
+    flush_interval_s = 0.3
+    bag = tmp_path / 'run'
+    recorder = _start_recorder(bag, f"topics:=['{topic}']", "discover_prefixes:=['']", 'use_sim_time:=true',
+                               "config_node:=''", f'flush_interval_s:={flush_interval_s}')
+    try:
+        _wait_for_subscriber([heading, clock], recorder)
+        clock.publish(Clock(clock=sample('/clock', 0, 5 * 1_000_000_000).clock))
+        assert clock.wait_for_all_acked(Duration(seconds=10))
+        time.sleep(0.3)
+        mcap = bag / 'run_0.mcap'
+        before = mcap.stat().st_size
+        for k in range(5):
+            heading.publish(sample('/gyrocompass/heading', k, k))
+        sent_s = time.monotonic()
+        deadline = sent_s + 10.0
+        while mcap.stat().st_size == before and time.monotonic() < deadline:
+            time.sleep(0.005)
+        flushed_s = time.monotonic()
+        assert heading.wait_for_all_acked(Duration(seconds=10))
+        while not any(topic in m.topics for _, m in acknowledged) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        size = mcap.stat().st_size
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=30)
+    finally:
+        recorder.kill()
+        with simulation.lock:
+            simulation.node.destroy_subscription(ack_sub)
+    assert recorder.returncode == 0, err
+    written = next(m for _, m in acknowledged if topic in m.topics)
+    assert dict(zip(written.topics, written.sequences)) == {topic: 5}
+    assert written.recorder.startswith('/recorder_node#') and written.flush_interval_s == flush_interval_s
+    # A flush interval after the first message, found by a timer of 0.1 s, plus delivery and
+    # scheduling on a shared machine; the simulation clock alone would never have ended the chunk.
+    assert flushed_s - sent_s < flush_interval_s + 0.1 + 0.4
+    # What was acknowledged was on disk then: the file as it was holds the 5 messages.
+    truncated = tmp_path / 'truncated' / 'truncated_0.mcap'
+    truncated.parent.mkdir()
+    truncated.write_bytes((bag / 'run_0.mcap').read_bytes()[:size])
+    from gyrocompass_sim.bag.salvage import salvage
+    salvage(truncated.parent, tmp_path / 'salvaged')
+    with BagReader(tmp_path / 'salvaged') as reader:
+        assert len(list(reader.messages([topic]))) == 5
+
+
 @pytest.mark.parametrize('parameter, message', [
     ('qos:=sometimes', "parameter qos = 'sometimes': must be one of 'reliable', 'sensor_data'"),
     ('flush_interval_s:=5.0', 'parameter flush_interval_s = 5.0: must be a finite number in [0.01, 1] s'),
