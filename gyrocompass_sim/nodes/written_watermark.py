@@ -178,8 +178,8 @@ class RecorderPacing:
                 self._forget_departed()
             elif now - started >= STALL_TIMEOUT_S:
                 self._node.get_logger().warning(
-                    f'recorder {", ".join(lagging)} wrote nothing the node waited for in {STALL_TIMEOUT_S:g} s; '
-                    'not waiting for it until it catches up (a kill -9 of it now loses more)')
+                    f'recorder {", ".join(lagging)} did not write what the node waits for within '
+                    f'{STALL_TIMEOUT_S:g} s; not waiting for it until it catches up (it may lose more when killed)')
                 self._ignored.update(lagging)
                 return
             executor.spin_once(timeout_sec=_WAIT_STEP_S)

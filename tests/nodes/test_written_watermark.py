@@ -4,8 +4,13 @@ Checkpoints here are every 10 samples, 0.1 s apart; topic /a has a message per s
 per two samples; the window is 50 samples.
 """
 
+import time
+from types import SimpleNamespace
+
 import pytest
 
+from gyrocompass_sim.nodes import written_watermark
+from gyrocompass_sim.sim import topics
 from gyrocompass_sim.nodes.written_watermark import (RECORDER_CHUNK_MESSAGES, WINDOW_SAMPLES, WrittenWatermarks)
 from gyrocompass_sim.nodes.qos_profiles import PACING_SAMPLES
 
@@ -95,3 +100,89 @@ def test_the_recorder_ends_chunks_within_every_pacing_step():
 def test_the_window_must_be_positive():
     with pytest.raises(ValueError):
         WrittenWatermarks(0)
+
+
+# RecorderPacing, the node's side, with a stand-in node and executor: the executor hands the
+# acknowledgements queued for it to the subscription's callback, one per spin.
+
+class _Node:
+    def __init__(self) -> None:
+        self.logged: list[tuple[str, str]] = []
+        self.present = ['recorder_node']  # node names of the acknowledgement's publishers
+        self.context = SimpleNamespace(ok=lambda: True)
+        self.callback = None
+
+    def create_subscription(self, msg_type, topic, callback, qos):
+        assert topic == topics.RECORDER_WRITTEN
+        self.callback = callback
+        return object()
+
+    def get_logger(self):
+        return SimpleNamespace(warning=lambda line: self.logged.append(('warning', line)),
+                               info=lambda line: self.logged.append(('info', line)))
+
+    def get_publishers_info_by_topic(self, topic):
+        return [SimpleNamespace(node_name=name, node_namespace='/') for name in self.present]
+
+
+class _Executor:
+    def __init__(self, node: _Node) -> None:
+        self.node = node
+        self.queue: list = []
+
+    def spin_once(self, timeout_sec: float) -> None:
+        if self.queue:
+            self.node.callback(self.queue.pop(0))
+        else:
+            time.sleep(min(timeout_sec, 0.001))
+
+
+def _ack(sequence: int):
+    return SimpleNamespace(recorder='/recorder_node#1', topics=['/a'], sequences=[sequence], flush_interval_s=1.0)
+
+
+def _timed_wait(pacing, executor, samples: int) -> float:
+    start = time.monotonic()
+    pacing.wait(executor, samples, {'/a': samples})
+    return time.monotonic() - start
+
+
+@pytest.fixture
+def pacing(monkeypatch):
+    monkeypatch.setattr(written_watermark, 'STALL_TIMEOUT_S', 0.2)
+    node = _Node()
+    recorder_pacing, executor = written_watermark.RecorderPacing(node, stop_requested=lambda: False), _Executor(node)
+    recorder_pacing.wait(executor, 0, {'/a': 0})  # subscribes, importing the message type: once, and slow
+    return recorder_pacing, executor, node
+
+
+def test_a_recorder_that_keeps_up_is_never_waited_for(pacing):
+    recorder_pacing, executor, node = pacing
+    for samples in range(100, 3001, 100):
+        executor.queue.append(_ack(samples - 100))  # the step before the one in progress is on disk
+        assert _timed_wait(recorder_pacing, executor, samples) < 0.1
+    assert node.logged == []
+
+
+def test_a_stalled_recorder_is_waited_for_once_then_not_until_it_catches_up(pacing):
+    recorder_pacing, executor, node = pacing
+    executor.queue.append(_ack(0))
+    waits = [_timed_wait(recorder_pacing, executor, samples) for samples in range(100, 1301, 100)]
+    # Lagging from 1100 samples on (a window past the first checkpoint, 100): one wait of the stall
+    # timeout, one line, then none.
+    assert all(w < 0.1 for w in waits[:10]) and 0.2 <= waits[10] < 1.0 and waits[11] < 0.1
+    assert [level for level, _ in node.logged] == ['warning'] and '/recorder_node#1' in node.logged[0][1]
+    executor.queue.append(_ack(1300))
+    assert _timed_wait(recorder_pacing, executor, 1400) < 0.1
+    assert [level for level, _ in node.logged] == ['warning', 'info']
+
+
+def test_a_recorder_that_left_the_graph_is_forgotten(pacing, monkeypatch):
+    recorder_pacing, executor, node = pacing
+    monkeypatch.setattr(written_watermark, 'STALL_TIMEOUT_S', 30.0)
+    monkeypatch.setattr(written_watermark, '_GRAPH_POLL_S', 0.05)
+    executor.queue.append(_ack(0))
+    node.present = []
+    waits = [_timed_wait(recorder_pacing, executor, samples) for samples in range(100, 1201, 100)]
+    assert max(waits) < 1.0
+    assert node.logged == [('warning', 'recorder /recorder_node#1 left the graph; not waiting for it')]
