@@ -20,8 +20,8 @@ the parameters of ``NS/gyrocompass_node`` go into the record ``gyrocompass_sim.c
 The bag flushes its chunk in progress at least every ``flush_interval_s`` (of log time, and of
 wall time on a timer, also when log time is simulation time that stands still) and every
 ``RECORDER_CHUNK_MESSAGES`` messages, so a killed recorder loses at most that of what it had
-received; SIGINT and SIGTERM finish the bag (summary, footer,
-metadata.yaml) and exit with status 0. After every chunk it hands to the OS it publishes on
+received; SIGINT and SIGTERM finish the bag (summary, footer, metadata.yaml) and exit with
+status 0. After every chunk it hands to the OS it publishes on
 ``/gyrocompass/recorder/written`` what it has on disk (per topic, the publication sequence number
 of the newest message written), by which gyrocompass_node running faster than real time keeps
 within a window of the disk (gyrocompass_sim.nodes.written_watermark): so what a kill loses is

@@ -6,7 +6,9 @@ loses them. So recorder_node also acknowledges at the application level: after e
 it hands to the OS it publishes, on :data:`~gyrocompass_sim.sim.topics.RECORDER_WRITTEN`
 (latched), the DDS publication sequence number of the newest message of each topic that is in
 a complete chunk. Fast DDS numbers a writer's samples 1, 2, ..., so the count of messages a
-publisher has sent is the sequence number of its last one.
+publisher has sent is the sequence number of its last one; this holds the node to its topics
+only while it is their one publisher, as a compass is of its own (``/ship/motion`` has one too:
+the compass that publishes the ship).
 
 gyrocompass_node, when it paces itself by acknowledgements (``real_time_factor`` 0, reliable),
 notes at every pacing point (every ``PACING_SAMPLES`` samples) how many messages of each topic
