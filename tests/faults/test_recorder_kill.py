@@ -9,10 +9,11 @@ system clock, the clock the kill is timed on here.
 
 What the writer promises (gyrocompass_sim.bag.writer): a chunk is ended by the first message
 whose log time is a flush interval F or more after the chunk's first message, or by its 200th
-message, whichever comes first (and by a 0.1 s timer if messages stop). At the kill at time T, the chunk in progress started less than
-F + one sample period before T (else the message closing it would have come), and the chunk
-before it ended at most one sample period before that. So every message received earlier than
-T - F - 2/rate is in a complete chunk, and salvage must keep it.
+message, whichever comes first (and by a 0.1 s timer if messages stop). At the kill at time T,
+the chunk in progress started less than F + one sample period before T (else the message
+closing it would have come), and the chunk before it ended at most one sample period before
+that. So every message received earlier than T - F - 2/rate is in a complete chunk, and
+salvage must keep it.
 
 At ``real_time_factor`` 0 the node runs as fast as its subscribers take its messages, and
 what a subscriber acknowledges is only in its process: there the promise is about what was
