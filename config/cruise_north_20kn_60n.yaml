@@ -1,7 +1,7 @@
 # Constant velocity due north at 20 kn at 60 N: the sensitive element's steady error is the
 # speed deviation alpha* = v_N / (R U cos(phi) + v_E) of Koshlyakov (1.5), about +2.5 deg
 # (GyroState.heading_error); the automatic corrector takes it out of the outputs.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 10.0
     duration_s: 14400.0

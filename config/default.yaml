@@ -1,6 +1,6 @@
 # The default scenario: a moored ship at 45 N, the compass switched on 10 deg off its
 # equilibrium, settling for six hours (the IMO A.424 settling time).
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     model: koshlyakov
     publish_rate_hz: 10.0

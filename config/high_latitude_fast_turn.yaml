@@ -3,7 +3,7 @@
 # Omega < nu (Koshlyakov 2.3) fails for part of every circle, yet the Floquet multipliers
 # of the periodic system all lie inside the unit circle: the compass stays stable, as
 # averaging (4.4)-(4.6) predicts. stability_node reports WARN.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 10.0
     duration_s: 3600.0

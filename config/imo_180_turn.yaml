@@ -2,7 +2,7 @@
 # on course (long enough for ISO 22090-1's settle point: three readings 30 min apart, then
 # 10 readings 20 min apart), a 180 deg turn to starboard at 1 deg/s, then two hours on the
 # reciprocal course. `gyrocompass report` judges the error after the turn against 3 deg.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 1.0
     seed: 180

@@ -4,7 +4,7 @@
 # the speed after the stop, so the output keeps -alpha*(20 kn), about -2.6 deg, and `gyrocompass
 # report` FAILS error_after_speed_change (limit 2 deg). The same run with the automatic corrector
 # is config/imo_speed_change_auto.yaml.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 1.0
     seed: 2005

@@ -3,7 +3,7 @@
 # 20 kn (to a stop in two minutes), then two hours stopped. The correction follows the speed, so
 # `gyrocompass report` PASSES every row; the rows after the manoeuvre are met by construction of
 # the ideal model. config/imo_speed_change.yaml is the same run with a manual corrector.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 1.0
     seed: 2005

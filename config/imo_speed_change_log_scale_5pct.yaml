@@ -2,7 +2,7 @@
 # the corrector takes out alpha* of 21 kn, leaving about -0.13 deg at 60 N, inside the 0.25 deg
 # sec(latitude) = 0.5 deg of the residual under way; stopped, the log reads 0 and nothing is
 # left. `gyrocompass report` PASSES every row.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 1.0
     seed: 2005

@@ -3,7 +3,7 @@
 # within 0.7 deg) after about 3.6 h; the settle point is then the mean of ten readings at
 # 20 min intervals, so the run lasts 10 h, published at 0.2 Hz. The noise (white, a
 # Gauss-Markov bias, 0.1 deg quantisation) is what a Monte Carlo over seeds spreads.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     model: koshlyakov
     publish_rate_hz: 0.2

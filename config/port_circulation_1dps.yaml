@@ -1,6 +1,6 @@
 # Port circulations at 1 deg/s (a full circle every 6 min) at 20 kn, 60 N, from a
 # southerly heading as in Koshlyakov section 4, for one hour, then cruising on.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 10.0
     duration_s: 7200.0

@@ -1,5 +1,5 @@
 # Starboard circulations at 0.5 deg/s at 15 kn, 50 N, entered from an easterly heading.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 10.0
     duration_s: 7200.0

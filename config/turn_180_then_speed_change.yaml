@@ -1,6 +1,6 @@
 # Northbound at 20 kn at 55 N, a 180 deg turn to starboard at 1 deg/s, an hour on the
 # reciprocal course, then a speed change from 20 to 10 kn over two minutes.
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 10.0
     seed: 5

@@ -3,7 +3,7 @@
 # predicted envelope as well as the manoeuvres. Reproduce it with
 #   gyrocompass run docs/demo_scenario.yaml --out demo
 #   gyrocompass plot demo -o docs/demo_plot.png
-gyrocompass_node:
+/**/gyrocompass_node:
   ros__parameters:
     publish_rate_hz: 10.0
     seed: 5

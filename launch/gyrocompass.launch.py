@@ -9,10 +9,11 @@
 * with ``record:=true``, ``recorder_node`` writing the bag ``output`` (default: a
   ``rosbag2_<date>-<time>`` directory in the working directory), on simulation time
   unless ``use_sim_time:=false``, storing the parameters of this launch's gyrocompass_node;
-* every node under ``namespace`` (default: none). A section of ``params_file`` that names its
-  node without a leading slash (``gyrocompass_node:``, as the package's files do) is read as
-  relative to ``namespace``, so the same file configures a compass under any namespace;
-  sections with an absolute name or a wildcard (``/**``) apply as written.
+* every node under ``namespace`` (default: none). The package's files name their section
+  ``/**/gyrocompass_node``, which applies in every namespace. A section of ``params_file``
+  that names its node without a leading slash (``gyrocompass_node:``) is read as relative to
+  ``namespace``, so such a file configures a compass under any namespace too; sections with
+  an absolute name or a wildcard (``/**``) apply as written.
 
 ``gyrocompass.launch.xml`` is the same launch description in XML, except that its
 ``params_file`` is passed as it is (a plain ROS 2 parameter file under a namespace: its

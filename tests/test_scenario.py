@@ -90,3 +90,11 @@ def test_bad_parameter_files(tmp_path, text, match):
 def test_missing_parameter_file(tmp_path):
     with pytest.raises(ConfigError, match='cannot read'):
         load_scenario(tmp_path / 'nope.yaml')
+
+
+def test_a_namespaced_section_is_read_for_the_compass_in_that_namespace(tmp_path):
+    f = tmp_path / 'p.yaml'
+    f.write_text('/gyro2/gyrocompass_node:\n  ros__parameters:\n    seed: 7\n')
+    assert load_scenario(f, node='/gyro2/gyrocompass_node').seed == 7
+    with pytest.raises(ConfigError, match='no ros__parameters section applies to /gyrocompass_node'):
+        load_scenario(f)

@@ -45,7 +45,7 @@ def run(args) -> int:
     from gyrocompass_sim.sim.scenario import load_scenario
     from gyrocompass_sim.sim.simulator import SimulationDiverged
 
-    from gyrocompass_sim.sim.topics import check_namespace
+    from gyrocompass_sim.sim.topics import check_namespace, resolve
 
     try:
         check_namespace(args.namespace)
@@ -60,7 +60,7 @@ def run(args) -> int:
         overrides['motion.source'] = 'track'
     records, epoch_ns = {}, None
     try:
-        scenario = load_scenario(args.config, overrides)
+        scenario = load_scenario(args.config, overrides, node=resolve('gyrocompass_node', args.namespace))
         source = MotionSource(scenario.parameter_dict['motion.source'])
         no_file = args.track is None and not scenario.parameter_dict['motion.track_file']
         if source in (MotionSource.ROS, MotionSource.NMEA) or (source is MotionSource.TRACK and no_file):

@@ -9,7 +9,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from gyrocompass_sim.sim import params, topics
+from gyrocompass_sim.sim import parameter_file, params, topics
 
 # Parameters every rclpy node has; they are not ours to validate.
 ROS_OWN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
@@ -77,6 +77,54 @@ def init_node(node: Node, name: str, **kwargs) -> None:
     except (InvalidParameterValueException, InvalidParameterTypeException) as err:
         text = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise params.ConfigError(f'parameter {text}') from None
+    files = parameter_files(_STARTED_WITH) if kwargs.get('use_global_arguments', True) else []
+    for path in files + parameter_files(kwargs.get('cli_args') or []):
+        parameter_file.read_parameter_file(path, node.get_fully_qualified_name())
+
+
+# The command line init_ros gave rclpy: the --params-file arguments every node of the process reads.
+_STARTED_WITH: list[str] = []
+
+
+def _ros_options(args):
+    """(option, value) of each option with a value within the ``--ros-args`` of a command line, as rcl reads them."""
+    ros_args = False
+    words = iter(args)
+    for word in words:
+        if word == '--ros-args':
+            ros_args = True
+        elif word == '--':
+            ros_args = False
+        elif ros_args and word in ('--params-file', '-p', '--param', '-r', '--remap', '--log-level'):
+            yield word, next(words, '')
+
+
+def parameter_files(args) -> list[str]:
+    """The files of the ``--params-file FILE`` arguments of a command line."""
+    return [value for option, value in _ros_options(args) if option == '--params-file']
+
+
+def _parameter_values(args, name: str) -> list:
+    """The value of each ``-p name:=VALUE`` of a command line, VALUE read as rcl reads it."""
+    rules = [value for option, value in _ros_options(args) if option in ('-p', '--param')]
+    return [parameter_file.parse(rule[len(name) + 2:], f'-p {rule}') if rule[len(name) + 2:] else ''
+            for rule in rules if rule.startswith(name + ':=')]
+
+
+def check_started_with(args) -> None:
+    """Refuse, before rclpy reads them, a ``--params-file`` that is no parameter file (not UTF-8
+    YAML text, or over the budgets of untrusted YAML: rcl reads a binary file as no parameters
+    at all) and a ``use_sim_time`` of ``-p`` or of a file that is not a boolean (rclpy logs
+    its own error line for it, then raises). ConfigError (one line)."""
+    for value in _parameter_values(args, 'use_sim_time'):
+        if not isinstance(value, bool):
+            raise params.ParameterError('use_sim_time', value, 'must be true or false')
+    for path in parameter_files(args):
+        for key, section in parameter_file.read_document(path).items():
+            values = section.get('ros__parameters') if isinstance(section, dict) else None
+            value = values.get('use_sim_time', False) if isinstance(values, dict) else False
+            if not isinstance(value, bool):
+                raise params.ParameterError('use_sim_time', value, f'must be true or false (in {path}, {key})')
 
 
 def _plain(value):
@@ -95,10 +143,13 @@ def init_ros(args=None, **kwargs) -> None:
     that says why; the caller prints one line instead. Raises ConfigError with it.
     """
     import os
+    import sys
     import tempfile
 
     import rclpy
 
+    _STARTED_WITH[:] = sys.argv if args is None else args
+    check_started_with(_STARTED_WITH)
     sys_stderr = 2
     saved = os.dup(sys_stderr)
     with tempfile.TemporaryFile() as held:

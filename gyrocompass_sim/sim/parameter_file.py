@@ -181,13 +181,30 @@ def flatten(tree: dict, prefix: str = '') -> dict:
     return out
 
 
-def read_parameter_file(path, node_name: str = 'gyrocompass_node') -> dict:
-    """Parameter values from a ROS 2 parameter YAML file (``node: ros__parameters: ...``).
+def node_name_pattern(section: str) -> re.Pattern:
+    """The fully qualified node names a section of a parameter file applies to, as rclpy matches them.
 
-    Takes the section of ``node_name`` (with or without a leading slash, or ``/**/node_name``,
-    which rcl applies in every namespace) or the wildcard ``/**``; they merge, the node's own
-    section winning.
+    A name without a leading slash is absolute (``gyrocompass_node`` is ``/gyrocompass_node``,
+    in no namespace); ``/*`` stands for one namespace or name token and ``/**`` for any number
+    of them, none included (``/**/gyrocompass_node`` is the node in every namespace, ``/**``
+    is every node). rclcpp and rclpy resolve the names so (rclcpp parameter_map.cpp,
+    parameter_map_from: ``/*`` becomes the regular expression ``(/\\w+)``, hence ``/**`` is
+    ``(/\\w+)*``).
     """
+    name = section if section.startswith('/') else '/' + section
+    tokens = {'/**': r'(/\w+)*', '/*': r'(/\w+)'}
+    return re.compile(''.join(tokens.get(part) or re.escape(part) for part in re.split(r'(/\*\*|/\*)', name)))
+
+
+def sections_for(tree: dict, node_fqn: str) -> list:
+    """The names of the sections of a parameter file's document that apply to ``node_fqn``, in file order."""
+    return [key for key in tree if isinstance(key, str) and node_name_pattern(key).fullmatch(node_fqn)]
+
+
+def read_document(path) -> dict:
+    """The document of the parameter file at ``path``, a mapping of node names; ParameterFileError
+    (one line naming the file) if it cannot be read, is not UTF-8 YAML within the budgets of
+    :mod:`gyrocompass_sim.untrusted_yaml`, or is not such a mapping."""
     path = Path(path)
     try:
         text = untrusted_yaml.read(path)
@@ -198,9 +215,24 @@ def read_parameter_file(path, node_name: str = 'gyrocompass_node') -> dict:
     tree = parse(text, str(path))
     if not isinstance(tree, dict):
         raise ParameterFileError(f'{path}: expected a mapping of node names to ros__parameters')
+    return tree
+
+
+def read_parameter_file(path, node: str = 'gyrocompass_node') -> dict:
+    """Parameter values from a ROS 2 parameter YAML file (``node: ros__parameters: ...``) for ``node``.
+
+    ``node`` is a fully qualified node name (``/gyro2/gyrocompass_node``), or a name in no
+    namespace. Every section whose name applies to it (:func:`node_name_pattern`: its own
+    name, ``/**/gyrocompass_node``, ``/**``, ...) is taken; they merge in file order, a later
+    one winning, as rclpy merges them. ParameterFileError (one line naming the file) if none
+    applies: a file written for another node is refused, not silently ignored.
+    """
+    path = Path(path)
+    node_fqn = node if node.startswith('/') else '/' + node
+    tree = read_document(path)
     merged, found = {}, False
-    for key in ('/**', '**', '/**/' + node_name.lstrip('/'), node_name.lstrip('/'), '/' + node_name.lstrip('/')):
-        section = tree.get(key)
+    for key in sections_for(tree, node_fqn):
+        section = tree[key]
         if isinstance(section, dict) and 'ros__parameters' in section:
             found = True
             values = section['ros__parameters']
@@ -208,5 +240,7 @@ def read_parameter_file(path, node_name: str = 'gyrocompass_node') -> dict:
                 raise ParameterFileError(f'{path}: {key}.ros__parameters must be a mapping')
             merged.update(flatten(values))
     if not found:
-        raise ParameterFileError(f'{path}: no ros__parameters section for {node_name} or /**')
+        named = ', '.join(str(k) for k in tree) or 'none'
+        raise ParameterFileError(f'{path}: no ros__parameters section applies to {node_fqn} (sections: {named}); '
+                                 f'name it {node_fqn}, /**{node_fqn[node_fqn.rindex("/"):]} or /**')
     return merged

@@ -236,8 +236,11 @@ def scenario_from_parameters(values: dict, earth: Earth = EARTH) -> Scenario:
     return scenario
 
 
-def load_scenario(path, overrides: dict | None = None, earth: Earth = EARTH) -> Scenario:
-    """A Scenario from a parameter file, with optional overrides by parameter name."""
-    values = read_parameter_file(path)
+def load_scenario(path, overrides: dict | None = None, earth: Earth = EARTH,
+                  node: str = '/gyrocompass_node') -> Scenario:
+    """A Scenario from the sections of a parameter file that apply to ``node`` (a fully qualified
+    node name: ``/gyro2/gyrocompass_node`` for a compass in ``/gyro2``), with optional overrides by
+    parameter name."""
+    values = read_parameter_file(path, node)
     values.update(overrides or {})
     return scenario_from_parameters(values, earth)

@@ -1,7 +1,8 @@
 """Bad parameters that rclpy or the OS refuse deep inside a node's start-up end in one line naming the
 parameter and exit status 2, never a traceback: an unresolvable NMEA host, a use_sim_time that is not
 a boolean, an input_depth that is not an integer, a scenario_file that is not a string, a topic or
-config_node of recorder_node that is no valid ROS name (refused before its bag is created)."""
+config_node of recorder_node that is no valid ROS name (refused before its bag is created); a
+``--params-file`` that is no parameter file, or has no section for the node, for every node."""
 
 import os
 from pathlib import Path
@@ -9,7 +10,8 @@ import subprocess
 
 import pytest
 
-LIB = Path(__file__).resolve().parents[2] / 'install/gyrocompass_sim/lib/gyrocompass_sim'
+REPO = Path(__file__).resolve().parents[2]
+LIB = REPO / 'install/gyrocompass_sim/lib/gyrocompass_sim'
 
 pytestmark = pytest.mark.skipif(not (LIB / 'gyrocompass_node').exists(), reason='the colcon workspace is not built')
 
@@ -35,6 +37,56 @@ def test_a_bad_parameter_is_one_line_and_exit_2(tmp_path, node, overrides, messa
     result = subprocess.run(argv, capture_output=True, text=True, timeout=60, env=dict(os.environ), cwd=tmp_path)
     assert result.returncode == 2, result.stderr
     assert 'Traceback' not in result.stderr, result.stderr
-    last = result.stderr.strip().splitlines()[-1]
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr  # no log line of rclpy's before it
+    last = lines[-1]
     assert last.startswith(f'{node}: error: ') and message in last, result.stderr
     assert not (tmp_path / 'bag').exists()
+
+
+def start(node, tmp_path, *ros_args):
+    argv = [str(LIB / node), '--ros-args', *ros_args]
+    if node == 'recorder_node':
+        argv += ['-p', f'output:={tmp_path / "bag"}']
+    return subprocess.run(argv, capture_output=True, text=True, timeout=60, env=dict(os.environ), cwd=tmp_path)
+
+
+def test_use_sim_time_foo_in_a_params_file_is_exactly_one_line(tmp_path):
+    (tmp_path / 'p.yaml').write_text('/**:\n  ros__parameters:\n    use_sim_time: foo\n')
+    result = start('stability_node', tmp_path, '--params-file', str(tmp_path / 'p.yaml'))
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "parameter use_sim_time = 'foo': must be true or false" in lines[0], result.stderr
+
+
+NODES = ('gyrocompass_node', 'stability_node', 'recorder_node', 'heading_monitor')
+# kind: (the file's bytes, what the line says about it)
+BAD_FILES = {
+    'binary': (bytes(range(256)) * 4, 'is not valid YAML: not UTF-8 text'),
+    'another node': (b'other_node:\n  ros__parameters:\n    seed: 1\n', 'no ros__parameters section applies to'),
+    'not YAML': (b'/**:\n  ros__parameters: [1, 2\n', 'is not valid YAML'),
+    'empty': (b'', 'expected a mapping of node names to ros__parameters'),
+}
+# The file is read as YAML before rclpy starts (nodes.ros_parameters.init_ros: run_node's and
+# recorder_node's own main), its sections are matched against each node's name once it has one.
+BAD_CASES = [(node, 'another node') for node in NODES] + [('gyrocompass_node', 'binary'), ('recorder_node', 'binary'),
+                                                          ('stability_node', 'not YAML'), ('heading_monitor', 'empty')]
+
+
+@pytest.mark.parametrize('node, kind', BAD_CASES, ids=[f'{n} {k}' for n, k in BAD_CASES])
+def test_a_params_file_that_is_not_for_the_node_is_one_line_and_exit_2(tmp_path, node, kind):
+    text, message = BAD_FILES[kind]
+    path = tmp_path / 'params.yaml'
+    path.write_bytes(text)
+    result = start(node, tmp_path, '--params-file', str(path))
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f'{node}: error: {path}') and message in lines[0], result.stderr
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_the_package_configuration_applies_to_the_node_in_a_namespace(tmp_path):
+    # /**/gyrocompass_node: the node under -r __ns:=/gyro2 (as ros2 launch namespace:=gyro2 starts it) finds it.
+    result = start('gyrocompass_node', tmp_path, '-r', '__ns:=/gyro2', '--params-file',
+                   str(REPO / 'config/default.yaml'), '-p', 'duration_s:=1.0', '-p', 'real_time_factor:=0.0')
+    assert result.returncode == 0, result.stderr

@@ -71,6 +71,8 @@ def test_duration_1e1_is_ten_seconds_for_the_batch_mode_too(tmp_path):
     ('probe:\n  ros__parameters:\n    a:\n', 'line 3: no value'),
     ('probe:\n  ros__parameters:\n    a: &x 1\n    b: *x\n', 'an alias (*x)'),
     ('probe:\n  ros__parameters:\n    a: [[1.0], [2.0]]\n', 'a list of lists or of mappings'),
+    ('other_node:\n  ros__parameters:\n    a: 1\n', 'section applies to /probe (sections: other_node)'),
+    ('', 'expected a mapping of node names'),
 ])
 def test_what_rcl_refuses_is_refused_with_one_line(tmp_path, text, message):
     path = tmp_path / 'bad.yaml'
@@ -78,3 +80,48 @@ def test_what_rcl_refuses_is_refused_with_one_line(tmp_path, text, message):
     with pytest.raises(ParameterFileError) as err:
         read_parameter_file(path, 'probe')
     assert message in str(err.value) and len(str(err.value).splitlines()) == 1, str(err.value)
+    assert str(err.value).startswith(str(path)), str(err.value)
+
+
+# Section names against the nodes they apply to: what rclpy (7.1, Jazzy) applies is what is read here.
+SECTIONS = ('gyrocompass_node', '/gyrocompass_node', '/**', '/**/gyrocompass_node', '/*/gyrocompass_node',
+            '/gyro2/gyrocompass_node', '/gyro2/*', '/*/*', '/**/*', 'other_node', '/**/other_node', '/a/**')
+NODES = ('/gyrocompass_node', '/gyro2/gyrocompass_node', '/a/b/gyrocompass_node')
+
+
+@pytest.fixture(scope='module')
+def applied_by_rclpy(tmp_path_factory):
+    """node -> the sections (by index into SECTIONS) whose parameter rclpy gives that node."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.node import Node
+
+    path = tmp_path_factory.mktemp('sections') / 'params.yaml'
+    path.write_text(''.join(f'{name}:\n  ros__parameters:\n    s{i}: {i}\n' for i, name in enumerate(SECTIONS)))
+    applied = {}
+    for fqn in NODES:
+        namespace, name = fqn.rsplit('/', 1)
+        context = rclpy.context.Context()
+        rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context)
+        try:
+            node = Node(name, namespace=namespace or '/', context=context)
+            applied[fqn] = {int(p[1:]) for p in node._parameter_overrides}
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=context)
+    return applied
+
+
+@pytest.mark.parametrize('fqn', NODES)
+@pytest.mark.parametrize('index', range(len(SECTIONS)), ids=SECTIONS)
+def test_a_section_applies_to_the_nodes_rclpy_applies_it_to(applied_by_rclpy, fqn, index):
+    from gyrocompass_sim.sim.parameter_file import sections_for
+
+    tree = {name: {'ros__parameters': {}} for name in SECTIONS}
+    assert (SECTIONS[index] in sections_for(tree, fqn)) == (index in applied_by_rclpy[fqn])
+
+
+def test_sections_merge_in_file_order_as_rclpy_merges_them(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**/probe:\n  ros__parameters:\n    a: 1\n    b: 1\n'
+                    '/**:\n  ros__parameters:\n    a: 2\n')
+    assert read_parameter_file(path, '/probe') == {'a': 2, 'b': 1}
