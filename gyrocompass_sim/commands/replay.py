@@ -21,7 +21,6 @@ bag directory, a topic the bag does not hold, a type that is not installed.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
@@ -82,7 +81,7 @@ class Player:
     """Publishes a bag's messages on a node, paced by the wall clock."""
 
     def __init__(self, bag, node, topics: set[str] | None, rate: float, clock_hz: float,
-                 start_offset_s: float) -> None:
+                 start_offset_s: float, stop) -> None:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
@@ -94,7 +93,7 @@ class Player:
         self.bag = bag
         self.topics = topics
         self.rate = rate
-        self.stop_requested = False
+        self._stop = stop  # processes.StopSignals, installed
         self._clock_period_s = 1.0 / clock_hz if clock_hz > 0.0 else None
         self._clock_message = Clock
         self._to_time = to_time
@@ -111,6 +110,11 @@ class Player:
             if self._clock_period_s else None
         self.start_ns = bag.metadata.starting_time_ns + round(start_offset_s * 1e9)
         self.published = 0
+
+    @property
+    def stop_requested(self) -> bool:
+        """SIGINT or SIGTERM has arrived."""
+        return self._stop.requested
 
     def _publish_clock(self, bag_ns: int) -> None:
         self.clock_publisher.publish(self._clock_message(clock=self._to_time(bag_ns)))
@@ -195,19 +199,17 @@ def _play(bag, topics: set[str] | None, args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from gyrocompass_sim.bag.errors import BagError
+    from gyrocompass_sim.processes import StopSignals
 
+    # From before rclpy starts: a signal while the node and its publishers are being made ends
+    # the replay as one while it plays does (status 0), not by SIGTERM's default action.
+    stop = StopSignals().install()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = None
     player = None
     try:
         node = rclpy.create_node('gyrocompass_replay')
-        player = Player(bag, node, topics, args.rate, args.clock, args.start_offset)
-
-        def stop(number: int, frame: object) -> None:
-            player.stop_requested = True
-
-        for number in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(number, stop)
+        player = Player(bag, node, topics, args.rate, args.clock, args.start_offset, stop)
         if args.wait_for_subscribers:
             player.wait_for_subscribers()
         while True:
@@ -225,4 +227,5 @@ def _play(bag, topics: set[str] | None, args: argparse.Namespace) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.restore()
     return 0
