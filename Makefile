@@ -39,6 +39,7 @@ help:
 	@echo "make lint    ruff over the whole tree (ruff.toml), mypy over physics/ and sim/ (mypy.ini)"
 	@echo "make setup   create .venv, install the pinned wheels and build with colcon into install/"
 	@echo "make bench   run the benchmarks under bench/ (writes bench/results.json and BENCHMARKS.md)"
+	@echo "make soak    the test cases marked soak (deselected by make test), then the 24-hour soak of bench/soak.py"
 	@echo "make clean   remove build/, install/, log/ (keeps .venv)"
 	@echo "then: source install/env.bash   for a shell with gyrocompass, gyrocompass_node, ... on PATH"
 
@@ -94,7 +95,7 @@ lint: $(VENV_STAMP)
 	$(VENV)/bin/mypy
 
 test: setup tools lint
-	$(ROS_ENV) && python -m pytest -q tests
+	$(ROS_ENV) && python -m pytest -q tests -m "not soak"
 
 demo: setup
 	$(ROS_ENV) && python -m gyrocompass_sim.commands.demo
@@ -103,6 +104,7 @@ bench: setup
 	$(ROS_ENV) && python -m bench
 
 soak: setup
+	$(ROS_ENV) && python -m pytest -q tests -m soak
 	$(ROS_ENV) && python -m bench.soak
 
 clean:

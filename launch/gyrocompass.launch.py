@@ -46,10 +46,13 @@ def params_under_namespace(path: str, namespace: str) -> str:
     namespace = namespace.strip('/')
     if not namespace:
         return path
-    with open(path) as f:
-        sections = yaml.safe_load(f)
+    try:
+        with open(path, 'rb') as f:
+            sections = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError):
+        sections = None  # not UTF-8 YAML text (yaml's reader checks the encoding)
     if not isinstance(sections, dict):
-        return path  # not a parameter file: the node says so itself
+        return path  # not a parameter file: the node says so itself, in one line
     moved = {(key if str(key).startswith('/') else f'/{namespace}/{key}'): value for key, value in sections.items()}
     with tempfile.NamedTemporaryFile('w', prefix='gyrocompass_params_', suffix='.yaml', delete=False) as f:
         yaml.safe_dump(moved, f)

@@ -68,7 +68,9 @@ def test_an_exception_mid_run_leaves_the_bag_clearly_unfinished(tmp_path):
     assert salvaged.returncode == 0, salvaged.stdout + salvaged.stderr
 
 
-@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+# make test keeps SIGTERM (the signal that left no metadata.yaml); SIGINT takes the same path.
+@pytest.mark.parametrize('stop_signal', [pytest.param(signal.SIGINT, marks=pytest.mark.soak), signal.SIGTERM],
+                         ids=['SIGINT', 'SIGTERM'])
 def test_gyrocompass_run_finishes_the_bag_on_a_signal(tmp_path, stop_signal):
     config = tmp_path / 'long.yaml'
     config.write_text('gyrocompass_node:\n  ros__parameters:\n    duration_s: 10000000.0\n    publish_rate_hz: 0.2\n'

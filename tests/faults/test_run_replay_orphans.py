@@ -80,7 +80,9 @@ def stop_and_check_session(proc: subprocess.Popen, stop_signal: int) -> int:
         proc.wait()
 
 
-STOPS = [(signal.SIGTERM, 128 + signal.SIGTERM), (signal.SIGKILL, -signal.SIGKILL)]
+# make test keeps kill -9 of the run (its children, if any, would be orphaned); SIGTERM ends it by
+# the same StopSignals as in tests/faults/test_batch_stop.py.
+STOPS = [pytest.param(signal.SIGTERM, 128 + signal.SIGTERM, marks=pytest.mark.soak), (signal.SIGKILL, -signal.SIGKILL)]
 
 
 @pytest.mark.parametrize('stop_signal, status', STOPS, ids=['SIGTERM', 'SIGKILL'])

@@ -18,7 +18,7 @@ pytestmark = pytest.mark.skipif(not (LIB / 'gyrocompass_node').exists(), reason=
 CASES = [
     ('gyrocompass_node', ['nmea.udp_host:=no.such.host.invalid'], 'parameter nmea.udp_host'),
     ('gyrocompass_node', ['use_sim_time:=foo'], 'parameter use_sim_time'),
-    ('recorder_node', ['use_sim_time:=3'], 'parameter use_sim_time'),
+    pytest.param('recorder_node', ['use_sim_time:=3'], 'parameter use_sim_time', marks=pytest.mark.soak),
     ('recorder_node', ["topics:=['bad topic!!']"], "'/bad topic!!' is no valid ROS name"),
     ('recorder_node', ['config_node:=not a node'], 'parameter config_node'),
     ('stability_node', ['input_depth:=1.5'], 'parameter input_depth = 1.5: must be an integer'),
@@ -26,7 +26,12 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize('node, overrides, message', CASES, ids=[f'{n} {o[0]}' for n, o, _ in CASES])
+def case_id(case) -> str:
+    node, overrides, _ = case.values if hasattr(case, 'values') else case
+    return f'{node} {overrides[0]}'
+
+
+@pytest.mark.parametrize('node, overrides, message', CASES, ids=[case_id(c) for c in CASES])
 def test_a_bad_parameter_is_one_line_and_exit_2(tmp_path, node, overrides, message):
     argv = [str(LIB / node), '--ros-args', '-p', 'duration_s:=1.0'] if node == 'gyrocompass_node' else \
         [str(LIB / node), '--ros-args']
@@ -69,11 +74,14 @@ BAD_FILES = {
 }
 # The file is read as YAML before rclpy starts (nodes.ros_parameters.init_ros: run_node's and
 # recorder_node's own main), its sections are matched against each node's name once it has one.
-BAD_CASES = [(node, 'another node') for node in NODES] + [('gyrocompass_node', 'binary'), ('recorder_node', 'binary'),
-                                                          ('stability_node', 'not YAML'), ('heading_monitor', 'empty')]
+# make test keeps the section check for each node and one file that is not YAML text.
+BAD_CASES = [(node, 'another node') for node in NODES] + [('gyrocompass_node', 'binary')] + [
+    pytest.param(node, kind, marks=pytest.mark.soak, id=f'{node} {kind}')
+    for node, kind in (('recorder_node', 'binary'), ('stability_node', 'not YAML'), ('heading_monitor', 'empty'))]
 
 
-@pytest.mark.parametrize('node, kind', BAD_CASES, ids=[f'{n} {k}' for n, k in BAD_CASES])
+@pytest.mark.parametrize('node, kind', BAD_CASES,
+                         ids=[c.id if hasattr(c, 'id') else f'{c[0]} {c[1]}' for c in BAD_CASES])
 def test_a_params_file_that_is_not_for_the_node_is_one_line_and_exit_2(tmp_path, node, kind):
     text, message = BAD_FILES[kind]
     path = tmp_path / 'params.yaml'

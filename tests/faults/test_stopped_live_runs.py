@@ -60,7 +60,9 @@ def record_and_stop(bag: Path, how: str) -> tuple[int, float]:
         stop_process(node)
 
 
-@pytest.mark.parametrize('how', ['recorder SIGTERM', 'node SIGINT, then recorder SIGINT'])
+# make test keeps the Ctrl-C case; the recorder's finish on SIGTERM is also in tests/nodes/test_recorder_node.py.
+@pytest.mark.parametrize('how', [pytest.param('recorder SIGTERM', marks=pytest.mark.soak),
+                                 'node SIGINT, then recorder SIGINT'])
 def test_check_passes_on_a_stopped_live_run(tmp_path, how):
     bag = tmp_path / 'stopped'
     status, stop_s = record_and_stop(bag, how)

@@ -111,10 +111,14 @@ def test_xml_twin_puts_every_node_under_the_namespace_on_wall_time(ros2, tmp_pat
             nodes = run_ros2(ros2, 'node', 'list', '--no-daemon', '--spin-time', '3').stdout.split()
         sim_time = run_ros2(ros2, 'param', 'get', '--no-daemon', '--spin-time', '5', '/ship1/recorder_node',
                             'use_sim_time').stdout.strip()
+        # config/default.yaml's section /**/gyrocompass_node applies under the namespace (the default is 0).
+        duration = run_ros2(ros2, 'param', 'get', '--no-daemon', '--spin-time', '5', '/ship1/gyrocompass_node',
+                            'duration_s').stdout.strip()
     finally:
         status = launch.interrupt()
     assert wanted <= set(nodes), nodes
     assert sim_time == 'Boolean value is: False'
+    assert duration == 'Double value is: 21600.0'
     assert status == 0, launch.text
     finished_cleanly(launch.text, ('gyrocompass_node', 'stability_node', 'recorder_node'))
 
