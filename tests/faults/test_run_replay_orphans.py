@@ -5,7 +5,7 @@ every process those start, inherits the session however it is reparented (a chil
 process killed with -9 is adopted by init but keeps its session). So once the command has
 ended, no process of its session may be left. The commands are signalled while they work: the
 batch run in the middle of writing its bag, the replay with its node, its publishers and the
-/clock publisher up (its DDS threads running). Linux only (/proc).
+/clock publisher up (its DDS sockets open). Linux only (/proc).
 """
 
 import contextlib
@@ -26,8 +26,6 @@ LONG = ('/**/gyrocompass_node:\n  ros__parameters:\n    duration_s: 10000000.0\n
         '    gyro:\n      initial_azimuth_error_deg: 5.0\n')
 SHORT = ('/**/gyrocompass_node:\n  ros__parameters:\n    duration_s: 600.0\n    publish_rate_hz: 1.0\n'
          '    gyro:\n      initial_azimuth_error_deg: 5.0\n')
-# A replay with its node and DDS participant up runs this many threads or more (one before rclpy).
-REPLAY_THREADS = 4
 
 
 def in_session(sid: int) -> set:
@@ -43,11 +41,12 @@ def in_session(sid: int) -> set:
     return found
 
 
-def threads_of(pid: int) -> int:
+def has_sockets(pid: int) -> bool:
+    """Whether the process has a socket open: a replay has once its node's DDS participant is up."""
     try:
-        return len(os.listdir(f'/proc/{pid}/task'))
+        return any(os.readlink(fd).startswith('socket:') for fd in Path(f'/proc/{pid}/fd').iterdir())
     except OSError:
-        return 0
+        return False
 
 
 def gyrocompass(*argv) -> subprocess.Popen:
@@ -110,7 +109,7 @@ def short_bag(tmp_path_factory):
                          ids=['SIGTERM', 'SIGKILL'])
 def test_a_stopped_replay_leaves_no_process_behind(short_bag, stop_signal, status):
     proc = gyrocompass('replay', str(short_bag), '--rate', '0.01', '--clock', '--loop')
-    wait_for(lambda: threads_of(proc.pid) >= REPLAY_THREADS or proc.poll() is not None, 'the replay started its node')
+    wait_for(lambda: has_sockets(proc.pid) or proc.poll() is not None, 'the replay started its node')
     time.sleep(0.3)  # publishing /clock
     assert proc.poll() is None
     assert stop_and_check_session(proc, stop_signal) == status
