@@ -137,10 +137,12 @@ def _plain(value):
 
 
 def init_ros(args=None, **kwargs) -> None:
-    """rclpy.init, with rcl's own complaint about a bad command line held back.
+    """rclpy.init, after :func:`check_started_with`, with rcl's own complaint about a bad command line held back.
 
     rcl logs "Failed to parse global arguments" to stderr itself before the exception
-    that says why; the caller prints one line instead. Raises ConfigError with it.
+    that says why; the caller prints one line instead. Raises ConfigError with it. The
+    nodes made in the context it starts check their sections of its ``--params-file``
+    arguments (:func:`init_node`) until the context shuts down.
     """
     import os
     import sys
@@ -165,6 +167,7 @@ def init_ros(args=None, **kwargs) -> None:
             os.close(saved)
         held.seek(0)
         os.write(sys_stderr, held.read())  # what rcl said on a good start (warnings) still shows
+    (kwargs.get('context') or rclpy.get_default_context()).on_shutdown(_STARTED_WITH.clear)
 
 
 _NAMESPACE_RULE = re.compile(r"Couldn't parse remap rule: '(?:-r |--remap )?(?:\S+:)?__ns:=(.*)'")
