@@ -73,6 +73,7 @@ import numpy as np
 
 from gyrocompass_sim.motion.config import MotionConfig
 from gyrocompass_sim.motion.estimator import interval_kinds
+from gyrocompass_sim.motion.live_estimator import Tail
 from gyrocompass_sim.motion.live_input import LiveInput
 from gyrocompass_sim.motion.samples import MotionSample
 from gyrocompass_sim.physics.angles import wrap_2pi
@@ -148,42 +149,28 @@ class LabelledRoute:
         return self.planned[max(k, 0)]
 
 
-class _Pieces:
-    """A list that forgets its head: index i stays valid until drop_before(j > i)."""
+class _Pieces(Tail):
+    """The spans: a Tail that knows where the last one ends."""
 
     def __init__(self):
-        self._items: list = []
-        self._offset = 0
+        super().__init__()
         self.end_time_s = 0.0
 
-    def __len__(self) -> int:
-        return self._offset + len(self._items)
-
-    def __getitem__(self, i: int):
-        if i < self._offset:
-            raise IndexError(f'span {i} is forgotten')
-        return self._items[i - self._offset]
-
     def append(self, piece: MeasuredSegment) -> None:
-        self._items.append(piece)
+        super().append(piece)
         self.end_time_s = piece.end_time_s
-
-    def drop_before(self, i: int) -> None:
-        cut = min(max(i - self._offset, 0), len(self._items))
-        del self._items[:cut]
-        self._offset += cut
 
 
 class _KnotwiseStates:
     """The integrator's states_at over several spans (``times_s``: their starts): one call per span, joined."""
 
-    def __init__(self, integrator, times_s: list):
+    def __init__(self, integrator, times_s: Tail):
         self.integrator = integrator
         self.times_s = times_s
 
     def states_at(self, t_s: np.ndarray) -> np.ndarray:
-        a = bisect.bisect_right(self.times_s, t_s[0])
-        b = bisect.bisect_right(self.times_s, t_s[-1])
+        a = bisect.bisect_right(self.times_s, t_s[0], lo=self.times_s.offset)
+        b = bisect.bisect_right(self.times_s, t_s[-1], lo=a)
         cuts = np.searchsorted(t_s, self.times_s[a:b], side='left')
         parts = [p for p in np.split(t_s, cuts) if p.size]
         return np.concatenate([self.integrator.states_at(p) for p in parts], axis=1)
@@ -192,7 +179,7 @@ class _KnotwiseStates:
 class _LiveGyro(KoshlyakovGyro):
     """KoshlyakovGyro on live motion: Floquet's verdict where a LiveSegment has one, else frozen-time (2.3)."""
 
-    def __init__(self, scenario: Scenario, times_s: list):
+    def __init__(self, scenario: Scenario, times_s: Tail):
         super().__init__(scenario)
         self.integrator = _KnotwiseStates(self.integrator, times_s)
 
@@ -210,12 +197,20 @@ class CausalLabels:
     """The labels of knot intervals as they become final (rule 2 of the module docstring).
 
     Fed the raw label of each knot interval in order (``add``); the merge is that of
-    :func:`gyrocompass_sim.motion.estimator.interval_kinds`, done as runs close.
+    :func:`gyrocompass_sim.motion.estimator.interval_kinds`, done as runs close. It reads the
+    times of the runs' first knots and of the open run's last, never those in between.
+
+
+    Args:
+        times_s: the knot times (a Tail: runs keep their first knot's time pinned there).
+        min_segment_s: runs shorter than this merge into a neighbour, s.
+        pin: called with the first knot of each raw run as it opens (the knots a run's label reads later).
     """
 
-    def __init__(self, times_s: list, min_segment_s: float):
+    def __init__(self, times_s: Tail, min_segment_s: float, pin=None):
         self.times_s = times_s
         self.min_segment_s = min_segment_s
+        self._pin = pin
         self._merged: list = []     # [label, first interval, end interval) of merged runs of closed raw runs
         self._settled = False       # whether the first merged run can no longer be absorbed by the second
         self._open: list | None = None   # the raw run still going on
@@ -244,6 +239,8 @@ class CausalLabels:
         i = self._open[2] if self._open is not None else 0
         if self._open is not None:
             self._settled = self._merge(self._merged, self._settled, self._open)
+        if self._pin is not None:
+            self._pin(i)
         self._open = [label, i, i + 1]
 
     def final(self) -> tuple:
@@ -285,19 +282,19 @@ class LiveFollower:
         self._estimator = self._input.estimator
         self._labels_config = config.live.labels
         self._times = self._estimator.times_s
-        self._labels = CausalLabels(self._times, self._labels_config.min_segment_s)
+        self._lat = Tail()        # phi at each knot, rad
+        self._lon = Tail()        # lambda at each knot, rad
+        self._labels = CausalLabels(self._times, self._labels_config.min_segment_s, self._pin)
         self._rate_hz = scenario.publish_rate_hz
         self._last_k = (math.floor(scenario.duration_s * self._rate_hz + 1e-9) if scenario.duration_s > 0.0
                         else math.inf)
-        self._lat: list = []      # phi at each knot, rad
-        self._lon: list = []      # lambda at each knot, rad
         self._route: KnotRoute | None = None
         self._labelled: LabelledRoute | None = None
         self._scenario: Scenario | None = None
         self._sim: Simulator | None = None
         self._pieces_done = 0     # knot intervals labelled
         self._span_first = 0      # the first knot of the span not yet closed
-        self._span_starts: list = []   # t of each closed span's first knot, s
+        self._span_starts = Tail()     # t of each closed span's first knot, s
         # interval_kinds with no merging: each knot interval's own label.
         self._raw_labels = dataclasses.replace(self._labels_config, min_segment_s=0.0)
         self._next_k = 0
@@ -470,7 +467,7 @@ class LiveFollower:
         while self._next_k < end_k:
             k0 = self._next_k
             t0 = k0 / self._rate_hz
-            i0 = bisect.bisect_right(self._times, t0) - 1
+            i0 = bisect.bisect_right(self._times, t0, lo=self._times.offset) - 1
             while runs[run_index][2] <= i0:
                 run_index += 1
             label, first, end = runs[run_index]
@@ -485,8 +482,31 @@ class LiveFollower:
             k1 = min(max(self._first_k_from(stop_s), k0 + 1), end_k)
             out.append(self._block(run_index, label, first, verdict, k0, k1))
             self._next_k = k1
-        self._route.planned.drop_before(bisect.bisect_right(self._span_starts, (self._next_k - 1) / self._rate_hz) - 1)
+        self._forget(final, runs)
         return out
+
+    def _pin(self, k: int) -> None:
+        """Keep knot k's time and position for good: the first knot of a run (its start, its length)."""
+        for part in (self._times, self._lat, self._lon):
+            part.pin(k)
+
+    def _forget(self, final: int, runs: list) -> None:
+        """Forget what no later block reads: spans before the one of the last sample emitted, and knots
+        before the first of: the next sample's knot, the first knot whose label is not final (a run may
+        start there), and the first knot of a turn the next sample may fall in (its verdicts read the
+        turn from its start). Runs' first knots stay pinned."""
+        last_t = (self._next_k - 1) / self._rate_hz
+        span = bisect.bisect_right(self._span_starts, last_t, lo=self._span_starts.offset) - 1
+        self._route.planned.drop_before(span)
+        self._span_starts.drop_before(span)
+        i_next = bisect.bisect_right(self._times, self._next_k / self._rate_hz, lo=self._times.offset) - 1
+        keep = min(i_next, final, self._pieces_done, self._span_first)
+        label, first, _ = next((r for r in runs if r[2] > i_next), runs[-1])
+        if label == SegmentKind.TURN.value:
+            keep = min(keep, first)
+        self._estimator.forget_before(keep)
+        self._lat.drop_before(keep)
+        self._lon.drop_before(keep)
 
     def _first_k_from(self, t_s: float) -> int:
         """The first sample number k with k / rate >= t_s."""
@@ -499,8 +519,8 @@ class LiveFollower:
         judged, turn_unstable, turn_rate_rad_s = verdict
         ks = np.arange(k0, k1, dtype=np.uint64)
         t = ks / self._rate_hz
-        a = bisect.bisect_right(self._times, t[0]) - 1
-        b = bisect.bisect_right(self._times, t[-1])
+        a = bisect.bisect_right(self._times, t[0], lo=self._times.offset) - 1
+        b = bisect.bisect_right(self._times, t[-1], lo=a)
         v_north, v_east, heading = self._estimator.cubics(a, b)
         motion = MeasuredMotion(v_north, v_east, heading, ShipState(self._lat[a], self._lon[a], 0.0, 0.0))
         planned = LiveSegment(index, Segment(label, math.inf, turn_rate_rad_s), self._times[first],
@@ -534,7 +554,7 @@ class LiveFollower:
         that mean rate); not steady: (False, False, the mean rate)."""
         ramp_s = RAMP_LAGS * self.config.live.lag_s
         a = bisect.bisect_left(self._times, self._times[first] + ramp_s, lo=first)
-        b = bisect.bisect_right(self._times, self._times[checkpoint] - ramp_s, hi=checkpoint + 1) - 1
+        b = bisect.bisect_right(self._times, self._times[checkpoint] - ramp_s, lo=first, hi=checkpoint + 1) - 1
         if b - a < 1:
             return False, False, 0.0
         v_north, v_east, heading = self._estimator.cubics(a, b)

@@ -138,3 +138,43 @@ def test_a_stamp_not_after_the_last_is_refused(dt_ns):
     estimator = fed([MotionSample(EPOCH_NS, 0.9, 0.1, 5.0, 0.0)])
     with pytest.raises(ValueError, match='not after the last'):
         estimator.add(MotionSample(EPOCH_NS + dt_ns, 0.9, 0.1, 5.0, 0.0))
+
+
+def test_knot_values_are_the_savitzky_golay_smoother_of_the_samples():
+    """At 1 Hz with lag_s 5.5 an interior window holds 11 samples (not 5: t_j - t_k from ns stamps may
+    round either side of a whole second), and the value of the least-squares cubic
+    at its centre weighs them (-36, 9, 44, 69, 84, 89, 84, 69, 44, 9, -36) / 429 (Savitzky & Golay (1964),
+    the quadratic/cubic table): an impulse in the heading comes back as those weights."""
+    size_rad, impulse = 1e-3, 30
+    samples = [MotionSample(EPOCH_NS + k * 1_000_000_000, 0.9, 0.1, 5.0, 0.0, size_rad if k == impulse else 0.0)
+               for k in range(60)]
+    values = fed(samples, 5.5).motion().heading.coefficients[3]
+    weights = np.array([-36, 9, 44, 69, 84, 89, 84, 69, 44, 9, -36]) / 429.0
+    assert np.abs(values[impulse - 5:impulse + 6] / size_rad - weights).max() < 1e-9
+    assert np.abs(values[:impulse - 5]).max() == 0.0
+
+
+@pytest.mark.parametrize('lag_s, rate_hz', [(1.0, 1.0), (5.0, 1.0), (1.0, 100.0)])
+def test_forgetting_knots_keeps_the_bits_of_the_rest(turn_track, lag_s, rate_hz):
+    """An estimator told after every sample to forget all but its last fixed knot keeps only a window
+    of samples, and its pieces are bit for bit those of one that keeps everything."""
+    samples = list(turn_track.samples())[550:700]
+    if rate_hz != 1.0:   # the same motion resampled: 100 Hz stamps, values held between the 1 Hz ones
+        samples = [dataclasses.replace(s, stamp_ns=EPOCH_NS + round(k * 1e9 / rate_hz)) for k, s in enumerate(samples)]
+    keeping, forgetting = fed([], lag_s), fed([], lag_s)
+    pieces, done = [], 0
+    for s in samples:
+        keeping.add(s)
+        forgetting.add(s)
+        n = forgetting.knots_fixed
+        if n - 1 > done:
+            pieces += zip(*[c.coefficients.T for c in forgetting.cubics(done, n - 1)])
+            forgetting.forget_before(n - 1)
+            done = n - 1
+    # From the last fixed knot's window start, (k - 1) - lag_s rate, to the newest sample, at most
+    # k + lag_s rate + 1, with one more for times from ns stamps rounding either way.
+    assert len(forgetting._samples._items) <= 2 * lag_s * rate_hz + 4
+    assert len(forgetting._values[0]._items) == 1
+    final = keeping.cubics(0, keeping.knots_fixed - 1)
+    assert len(pieces) == keeping.knots_fixed - 1
+    assert all(np.array_equal(p, f.coefficients[:, i]) for i, piece in enumerate(pieces) for p, f in zip(piece, final))
