@@ -33,6 +33,10 @@ lag_s    heading error, deg  Omega, nu
 =======  ==================  ==============
 
 (At lag_s 20 the cubic spans the turn's ends and the heading error grows with the bias.)
+The wider window costs accuracy on exact input where the rate of turn jumps: on the
+follower's 90 deg turns (1 Hz and 10 Hz) the heading error differs from the scripted one by
+at most 2.7e-3 deg at lag_s 1, 5.2e-3 deg at 2, 7.8e-3 deg at 3, 0.013 deg at 5 and
+0.027 deg at 10.
 
 Memory: a sample is kept while a window still needs it, a knot until the consumer calls
 ``forget_before`` past it (the follower does, as it emits); the first knots of the runs
@@ -64,7 +68,7 @@ class LiveEstimatorConfig:
     """The causal estimator's settings (SI).
 
     Attributes:
-        lag_s: half-width of the derivative window, s, >= 0; the output lags the input by this
+        lag_s: half-width of the smoothing window, s, >= 0; the output lags the input by this
             (at least by one sample spacing).
         labels: the rules that label knot intervals turn / accelerate / cruise (its smoothing_time_s is unused).
     """

@@ -53,14 +53,22 @@ Rules:
    rejected with a reason, and the follower goes on.
 
 Measured (tests/motion/test_live_follow.py, the shipped scenarios shortened): exact input
-gives the scripted heading error within 2.0e-3 deg at 1 Hz and 4e-11 deg at 10 Hz (whose
-output samples fall on the knots), bound 0.01 deg, with the same status. 1 Hz input with
-GNSS-like noise (0.05 kn, 0.2 deg, 3 m; a 1200 s route with a turn and a speed change,
-seeds 1-5) gives at most 0.023 deg of heading error difference and 0.58 nu of Omega
-difference, whatever lag_s (1, 5 s: the knot values are the noisy samples', so their
-differences reach Omega); bounds 0.05 deg and 0.8 nu. offer() + blocks() per sample of
-100 Hz input in steady cruise, 10 Hz out: median 0.65 ms, p99 3.1 ms of the thread's CPU
-time (wall clock p99 3.6 to 13.5 ms, on 2 cores shared by five busy processes).
+gives the scripted heading error within 2.0e-3 deg at 1 Hz and 2.7e-3 deg at 10 Hz (the
+window's cubic smooths the corners where a turn starts and ends), bound 0.01 deg, with the
+same status. 1 Hz input with
+GNSS-like noise (0.05 kn, 0.2 deg, 3 m; a 660 s route with a turn and a speed change,
+seeds 1-5) gives at most 0.024 deg of heading error difference and 0.54 nu of Omega
+difference at lag_s 1 (three samples a window: no smoothing), 0.012 deg and 0.20 nu at
+lag_s 5 (the window's least-squares cubic smooths; the table for lag_s 1-20 is in
+:mod:`gyrocompass_sim.motion.live_estimator`); bounds 0.05 deg and 0.8 nu, 0.02 deg and
+0.3 nu. Memory: spans are forgotten once emitted, knots once no later block reads them
+(a turn's from its start while its verdicts need them; the first knot of every run is
+kept), so steady 100 Hz input keeps a window's worth: memory after 300 and after 1200
+samples differs by less than 16 kB (0.75 kB a sample if every one were kept).
+offer() + blocks() per sample of 100 Hz input in steady cruise, 10 Hz out (samples 2000-4000):
+median 0.51 to 0.54 ms, p99 2.5 to 3.0 ms of the thread's CPU time, on 2 cores shared by
+five busy processes; the p99 is the polls that emit, whose Simulator.block is mostly the
+integrator's steps over the span (about three quarters under cProfile).
 """
 
 from __future__ import annotations

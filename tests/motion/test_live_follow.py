@@ -12,7 +12,11 @@ stated bound.
 from __future__ import annotations
 
 from dataclasses import fields
+import dataclasses
+import gc
+import itertools
 import math
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -51,11 +55,11 @@ SHORT = [
 # At 10 Hz the same turns with shorter cruises around them (the input costs per sample).
 QUADRANTS_10HZ = [(name, {**over, 'maneuvers.durations_s': [20.0, 90.0, 20.0, 30.0, 30.0]}) for name, over in SHORT[6:]]
 CASES = [(name, over, 1.0) for name, over in SHORT] + [(name, over, 10.0) for name, over in QUADRANTS_10HZ]
-# Noisy 1 Hz input (0.05 kn, 0.2 deg, 3 m), the default window: the module's bounds (measured over
-# five seeds: 0.023 deg and 0.58 nu at most; the knot values are the noisy samples', so their
-# differences reach Omega whatever the window).
-NOISY_BOUND_DEG = 0.05
-NOISY_OMEGA_BOUND_NU = 0.8
+# Noisy 1 Hz input (0.05 kn, 0.2 deg, 3 m): the module's bounds, lag_s -> (heading error deg, Omega nu).
+# Measured over seeds 1-5: lag_s 1 (three samples a window, no smoothing) 0.024 deg and 0.54 nu at
+# most; lag_s 5 (eleven, the least-squares cubic smooths) 0.012 deg and 0.20 nu, bounded with the
+# same margin of about 1.5 for the seeds the test does not run.
+NOISY_BOUNDS = {1.0: (0.05, 0.8), 5.0: (0.02, 0.3)}
 
 
 def live_scenario(name: str, overrides: dict, **motion):
@@ -241,14 +245,76 @@ def test_a_stamp_inside_the_held_motion_is_rejected():
     assert follower.offer(samples[11], 11 * S) is None and not follower.holding
 
 
-@pytest.mark.parametrize('seed', [1, 2])
-def test_noisy_1_hz_input_stays_within_the_stated_bound(turn_then_speed_change, seed):
+@pytest.mark.parametrize('lag_s, seed', [(1.0, 1), (1.0, 2), (5.0, 1), (5.0, 2)])
+def test_noisy_1_hz_input_stays_within_the_stated_bound(turn_then_speed_change, lag_s, seed):
     scenario, expected, track, _ = turn_then_speed_change
     name, overrides = SHORT[1]
-    _, blocks = follow(live_scenario(name, overrides), noisy(track, seed).samples())
+    _, blocks = follow(live_scenario(name, overrides, lag_s=lag_s), noisy(track, seed).samples())
     got = columns(blocks)
-    assert heading_error_difference_deg(got, expected).max() < NOISY_BOUND_DEG
+    heading_bound_deg, omega_bound_nu = NOISY_BOUNDS[lag_s]
+    assert heading_error_difference_deg(got, expected).max() < heading_bound_deg
     nu = scenario.earth.schuler_frequency_rad_s
     n = got['t_s'].size
-    assert np.abs(got['omega_rad_s'] - expected['omega_rad_s'][:n]).max() < NOISY_OMEGA_BOUND_NU * nu
+    assert np.abs(got['omega_rad_s'] - expected['omega_rad_s'][:n]).max() < omega_bound_nu * nu
     assert np.array_equal(got['status'], expected['status'][:n])
+
+
+def cruise_100hz(n: int):
+    """n samples of a steady 20 kn cruise due north at 60 deg N, 100 Hz, exact."""
+    v, lat, r = 20.0 * KNOT_MPS, math.radians(60.0), 6_371_000.0
+    for k in range(n):
+        yield MotionSample(EPOCH_NS + k * 10_000_000, lat + v * k * 0.01 / r, 0.1, v, 0.0, 0.0)
+
+
+def short_labels_follower() -> LiveFollower:
+    """A follower on the 100 Hz cruise whose labels are final after 1 s (min_segment_s 1 s instead of 10 s),
+    so that output, and forgetting, start after 100 samples instead of 1000."""
+    scenario = live_scenario(SHORT[0][0], {'duration_s': 0.0})
+    config = motion_config(scenario.parameter_dict)
+    labels = dataclasses.replace(config.live.labels, min_segment_s=1.0)
+    return LiveFollower(scenario, dataclasses.replace(config, live=dataclasses.replace(config.live, labels=labels)))
+
+
+MEMORY_N = 300
+MEMORY_MARGIN_BYTES = 16_384
+
+
+def test_steady_input_keeps_what_a_window_needs_not_every_sample():
+    """Memory (tracemalloc, allocations made by Python code: numpy's and scipy's own allocation sites, whose
+    cache of small buffers is bounded, are left out) after N and after 4N samples of 100 Hz cruise, polled
+    after each, differs by less than 16 kB; keeping every sample it would grow by about 0.75 kB a sample,
+    0.68 MB over the 3N (measured)."""
+    follower = short_labels_follower()
+    samples = cruise_100hz(4 * MEMORY_N)
+    filters = [tracemalloc.Filter(False, '*/numpy/*'), tracemalloc.Filter(False, '*/scipy/*'),
+               tracemalloc.Filter(False, tracemalloc.__file__)]
+    used = []
+    tracemalloc.start()
+    try:
+        for count in (MEMORY_N, 4 * MEMORY_N):
+            for s in itertools.islice(samples, count - follower.accepted):
+                follower.offer(s, arrival(s))
+                follower.blocks(arrival(s))
+            gc.collect()
+            snapshot = tracemalloc.take_snapshot().filter_traces(filters)
+            used.append(sum(stat.size for stat in snapshot.statistics('filename')))
+    finally:
+        tracemalloc.stop()
+    assert follower.accepted == 4 * MEMORY_N
+    assert abs(used[1] - used[0]) < MEMORY_MARGIN_BYTES
+
+
+def test_forgetting_does_not_change_a_bit():
+    """The follower polled after each 100 Hz sample forgets as it goes; one polled once at the end has
+    forgotten nothing before it: the same blocks, bit for bit."""
+    trimmed, fresh = short_labels_follower(), short_labels_follower()
+    each, once = [], []
+    for s in cruise_100hz(MEMORY_N):
+        assert trimmed.offer(s, arrival(s)) is None and fresh.offer(s, arrival(s)) is None
+        each += trimmed.blocks(arrival(s))
+    # Kept: from the last fixed knot's window start (1 s back) to the newest sample (1 s ahead).
+    assert trimmed._estimator.times_s.offset >= MEMORY_N - 2 * 100 - 5 and fresh._estimator.times_s.offset == 0
+    once += fresh.blocks(arrival(s))
+    a, b = columns(each), columns(once)
+    assert a['t_s'].size >= 15   # 10 Hz out: the first 2 of the 3 s
+    assert all(np.array_equal(a[f], b[f], equal_nan=a[f].dtype.kind == 'f') for f in a)
