@@ -151,6 +151,10 @@ class Tail:
         if i >= self.offset:
             self._pinned.add(i)
 
+    def unpin_except(self, indices: set) -> None:
+        """Of the pinned items already dropped, let go all but those at ``indices``."""
+        self._kept = {j: item for j, item in self._kept.items() if j in indices}
+
     def drop_before(self, i: int) -> None:
         """Forget the items before index i (those already forgotten stay so)."""
         cut = min(max(i - self.offset, 0), len(self._items))

@@ -251,6 +251,12 @@ class CausalLabels:
             self._pin(i)
         self._open = [label, i, i + 1]
 
+    def reads(self) -> set:
+        """The knots whose times the labels may still read: the open run's start, and 0 until the first
+        run is settled."""
+        out = {self._open[1]} if self._open is not None else set()
+        return out if self._settled else out | {0}
+
     def final(self) -> tuple:
         """(F, runs): intervals 0..F-1 have final labels; runs [label, first, end) cover them, in order."""
         if self._open is None:
@@ -509,12 +515,19 @@ class LiveFollower:
         self._span_starts.drop_before(span)
         i_next = bisect.bisect_right(self._times, self._next_k / self._rate_hz, lo=self._times.offset) - 1
         keep = min(i_next, final, self._pieces_done, self._span_first)
-        label, first, _ = next((r for r in runs if r[2] > i_next), runs[-1])
+        index = next((j for j, r in enumerate(runs) if r[2] > i_next), len(runs) - 1)
+        label, first, _ = runs[index]
         if label == SegmentKind.TURN.value:
             keep = min(keep, first)
-        self._estimator.forget_before(keep)
+        self._estimator.forget_before(keep)   # it keeps the times its windows still need
         self._lat.drop_before(keep)
         self._lon.drop_before(keep)
+        # Later blocks read the first knots of this run and those after it.
+        pinned = self._labels.reads() | {r[1] for r in runs[index:]}
+        for part in (self._times, self._lat, self._lon):
+            part.unpin_except(pinned)
+        # The segments before the next sample's are done: so are their turn verdicts.
+        self._verdicts = {key: v for key, v in self._verdicts.items() if key[0] >= index}
 
     def _first_k_from(self, t_s: float) -> int:
         """The first sample number k with k / rate >= t_s."""

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from gyrocompass_sim.motion.live_estimator import (LiveEstimator, LiveEstimatorConfig, hermite_coefficients,
+from gyrocompass_sim.motion.live_estimator import (LiveEstimator, LiveEstimatorConfig, Tail, hermite_coefficients,
                                                    window_derivative)
 from gyrocompass_sim.motion.samples import MotionSample
 from tests.motion.test_equivalence import EXACT_BOUND_DEG, heading_error_difference_deg, run, scripted
@@ -178,3 +178,20 @@ def test_forgetting_knots_keeps_the_bits_of_the_rest(turn_track, lag_s, rate_hz)
     final = keeping.cubics(0, keeping.knots_fixed - 1)
     assert len(pieces) == keeping.knots_fixed - 1
     assert all(np.array_equal(p, f.coefficients[:, i]) for i, piece in enumerate(pieces) for p, f in zip(piece, final))
+
+
+@pytest.mark.parametrize('index, readable', [(2, False), (3, False), (5, True), (6, True), (9, True), (-1, True)])
+def test_a_tail_reads_what_it_keeps_and_refuses_what_it_forgot(index, readable):
+    """Items 0..9, 3 and 5 pinned (before they exist), dropped before 6, then all pins but 5 let go:
+    5 stays readable, 3 does not."""
+    tail = Tail()
+    tail.pin(3)
+    tail.pin(5)
+    tail.extend(range(10))
+    tail.drop_before(6)
+    tail.unpin_except({5, 7})
+    if readable:
+        assert tail[index] == index % 10 and len(tail) == 10
+    else:
+        with pytest.raises(IndexError, match='forgotten'):
+            tail[index]
