@@ -66,9 +66,9 @@ lag_s 5 (the window's least-squares cubic smooths; the table for lag_s 1-20 is i
 kept), so steady 100 Hz input keeps a window's worth: memory after 300 and after 1200
 samples differs by less than 16 kB (0.75 kB a sample if every one were kept).
 offer() + blocks() per sample of 100 Hz input in steady cruise, 10 Hz out (samples 2000-4000):
-median 0.51 to 0.54 ms, p99 2.5 to 3.0 ms of the thread's CPU time, on 2 cores shared by
-five busy processes; the p99 is the polls that emit, whose Simulator.block is mostly the
-integrator's steps over the span (about three quarters under cProfile).
+median 0.47 to 0.54 ms, p99 2.2 to 3.0 ms of the thread's CPU time, on 2 cores shared by
+five busy processes; the p99 is the polls that emit: Simulator.block takes 1.4 ms a call,
+0.86 ms of it the integrator's new solver and steps over the span.
 """
 
 from __future__ import annotations
