@@ -367,7 +367,8 @@ def _receive(args) -> int:
 
     from gyrocompass_sim.bag.reader import message_class
 
-    types = {**topics.SIMULATION_TOPICS, **topics.STABILITY_TOPICS}
+    types = {**topics.SIMULATION_TOPICS, **topics.STABILITY_TOPICS,
+             **dict(pair.split('=', 1) for pair in args.types)}
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Node('bench_receiver')
     qos = _receiver_qos(args.qos)
@@ -397,7 +398,9 @@ def _receive(args) -> int:
 
 def receiver_argv(out: Path, topics=NODE_TOPICS, *, keep_times=(), expect: int = 0,
                   expect_topic: str = STATE, idle_timeout_s: float = 30.0, clock: str = 'monotonic',
-                  qos: str = 'reliable', ready: Path | None = None, max_s: float = 0.0) -> list:
+                  qos: str = 'reliable', ready: Path | None = None, max_s: float = 0.0,
+                  types: dict | None = None) -> list:
+    """The receiver's command line; ``types``: the type of each topic that is not the simulation's."""
     argv = [sys.executable, '-m', 'bench.common', 'receive', '--out', str(out), '--topics', *topics,
             '--expect', str(expect), '--expect-topic', expect_topic, '--idle-timeout', str(idle_timeout_s),
             '--clock', clock, '--qos', qos, '--max-s', str(max_s)]
@@ -405,6 +408,8 @@ def receiver_argv(out: Path, topics=NODE_TOPICS, *, keep_times=(), expect: int =
         argv += ['--keep-times', *keep_times]
     if ready is not None:
         argv += ['--ready', str(ready)]
+    if types:
+        argv += ['--types', *(f'{topic}={kind}' for topic, kind in types.items())]
     return argv
 
 
@@ -454,6 +459,7 @@ def main(argv=None) -> int:
     r.add_argument('--clock', choices=('wall', 'monotonic'), default='monotonic')
     r.add_argument('--qos', choices=('reliable', 'best_effort'), default='reliable')
     r.add_argument('--ready')
+    r.add_argument('--types', nargs='*', default=[], help='TOPIC=TYPE of topics other than the simulation\'s')
     args = parser.parse_args(argv)
     if 'ROS_DOMAIN_ID' not in os.environ:
         use_private_domain()

@@ -5,6 +5,9 @@ of ``motion.track_file`` for ``motion.source`` track) -> the Simulator -> Messag
 publishers. Stamps are simulation time: the epoch (a track's first fix) plus k / rate.
 With real_time_factor 1 samples go out on the wall clock; with 0 as fast as the
 subscribers take them (the node waits for reliable subscribers to acknowledge).
+With ``motion.source`` ros or nmea the live input paces the run instead
+(gyrocompass_sim.nodes.live_motion): the epoch is the first accepted sample's stamp, and
+each block the LiveFollower makes final goes out through the same MessageFactory path.
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ from gyrocompass_sim.sim import params
 from gyrocompass_sim.sim import topics
 from gyrocompass_sim.wire.cdr import string_of_cdr
 from gyrocompass_sim.wire.messages import MessageFactory, to_time
-from gyrocompass_sim.nodes.qos_profiles import PACING_SAMPLES, topic_qos, use_fast_heartbeat
+from gyrocompass_sim.nodes.qos_profiles import PACING_SAMPLES, receiver_qos, topic_qos, use_fast_heartbeat
 from gyrocompass_sim.nodes.entry import run_node, stop_requested
+from gyrocompass_sim.nodes.live_motion import LiveMotion
 from gyrocompass_sim.nodes.ros_parameters import declare_and_read, init_node
 from gyrocompass_sim.wire.nmea import UdpSender
 from gyrocompass_sim.motion.follow import follow_track_file
@@ -49,9 +53,7 @@ class GyrocompassNode(Node):
         self._values = declare_and_read(self, params.PARAMETERS)
         self.scenario: Scenario = scenario_from_parameters(self._values)
         source = params.MotionSource(self._values['motion.source'])
-        if source in (params.MotionSource.ROS, params.MotionSource.NMEA):
-            raise params.ParameterError('motion.source', source.value,
-                                        "the node follows 'scripted' motion or a 'track' file, not live input yet")
+        live = source in (params.MotionSource.ROS, params.MotionSource.NMEA)
         track_epoch_ns = None
         if source is params.MotionSource.TRACK:
             # The track's motion in place of the maneuvers; the run starts at its first fix.
@@ -66,8 +68,9 @@ class GyrocompassNode(Node):
         self.epoch_ns = resolve_epoch_ns(s.epoch_s) if track_epoch_ns is None else track_epoch_ns
         # Simulation time follows the wall clock only when it starts now and runs at 1x (a track's never).
         # A second compass aboard a ship another compass publishes takes that compass's clock.
-        self.publish_clock = s.publish_ship and (track_epoch_ns is not None
-                                                 or not (s.epoch_s < 0.0 and s.real_time_factor == 1.0))
+        # Live input brings its own time (the wall clock, or the /clock of the simulator that moves the ship).
+        self.publish_clock = s.publish_ship and not live and (track_epoch_ns is not None
+                                                              or not (s.epoch_s < 0.0 and s.real_time_factor == 1.0))
         self.reliable = s.qos == 'reliable'
         qos = topic_qos(s.qos)
         # Created by their relative names (the motion's is absolute), so that the node's namespace
@@ -84,11 +87,14 @@ class GyrocompassNode(Node):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topic_qos('reliable')) \
             if self.publish_clock else None
         self.udp = UdpSender(s.nmea.udp_host, s.nmea.udp_port) if s.nmea.udp_host and s.nmea.rate_hz > 0 else None
-        self.simulator = Simulator(s)
-        self.factory = MessageFactory(s, self.epoch_ns, self.get_namespace())
         self.published = {name: 0 for name in self.pubs}
         self._corrector_changed = False
         self._ack_timeout_s = ACK_TIMEOUT_S
+        self._since_ack = 0
+        # Live input: the follower runs the model, and the factory waits for the first sample's stamp.
+        self.live = LiveMotion(self, s, self._values, receiver_qos(s.qos)) if live else None
+        self.simulator = None if live else Simulator(s)
+        self.factory = None if live else MessageFactory(s, self.epoch_ns, self.get_namespace())
         self.get_logger().info(
             f'model {s.model}, {s.publish_rate_hz:g} Hz, real_time_factor {s.real_time_factor:g}, '
             f'duration {s.duration_s:g} s, {len(s.segments)} manoeuvre segment(s), config {s.config_hash()[:12]}')
@@ -103,9 +109,12 @@ class GyrocompassNode(Node):
             scenario = scenario_from_parameters(values)
         except params.ConfigError as err:
             return SetParametersResult(successful=False, reason=str(err))
+        if self.simulator is None and scenario.corrector != self.scenario.corrector:
+            return SetParametersResult(successful=False, reason='corrector.* are fixed while the node follows live '
+                                       'motion')
         self._values = values
         self.real_time_factor = scenario.real_time_factor
-        if scenario.corrector != self.simulator.corrector.config:
+        if self.simulator is not None and scenario.corrector != self.simulator.corrector.config:
             self.simulator.set_corrector(scenario.corrector)
             self._corrector_changed = True
         return SetParametersResult(successful=True)
@@ -117,6 +126,11 @@ class GyrocompassNode(Node):
         are answered between samples without a second thread.
         """
         self._wait_for_matching(executor)
+        if self.live is not None:
+            self.live.start()
+            while self.context.ok() and not stop_requested():
+                executor.spin_once(timeout_sec=0.1)
+            return
         wall0 = time.monotonic()
         sim_t0 = 0.0
         rtf = self.real_time_factor
@@ -150,6 +164,26 @@ class GyrocompassNode(Node):
                     return
                 i += 1
         self._wait_for_subscribers()
+
+    def publish_live_blocks(self, follower, blocks, motion_input: int) -> None:
+        """Publish the samples of ``blocks``, newly final in ``follower``; GyroState.motion_input says how current.
+
+        Every PACING_SAMPLES samples the node waits for reliable subscribers to acknowledge, so
+        input that arrives faster than they take it is held in the input's queue, not dropped here.
+        """
+        if self.factory is None:
+            self.epoch_ns = follower.epoch_ns
+            self.factory = MessageFactory(follower.scenario, follower.epoch_ns, self.get_namespace())
+        self.factory.motion_input = motion_input
+        for block in blocks:
+            encoded = self.factory.encode(block)
+            for i in range(len(block)):
+                if self._since_ack >= PACING_SAMPLES:
+                    self._wait_for_subscribers()
+                    self._since_ack = 0
+                self._since_ack += 1
+                if not self._publish_sample(encoded.sample_records(i)):
+                    return
 
     def _publish_sample(self, records) -> bool:
         """Publish one sample's messages (and its /clock); False once the node is shut down."""
@@ -214,6 +248,8 @@ class GyrocompassNode(Node):
     def destroy_node(self):
         if self.udp is not None:
             self.udp.close()
+        if getattr(self, 'live', None) is not None:
+            self.live.close()
         super().destroy_node()
 
 

@@ -150,12 +150,13 @@ class MotionSource(enum.Enum):
     """Where the ship's motion comes from."""
 
     SCRIPTED = 'scripted'   # the maneuvers.* segments
-    ROS = 'ros'             # live ROS input: refused, not built yet
-    NMEA = 'nmea'           # live NMEA 0183 over UDP: refused, not built yet
+    ROS = 'ros'             # live ROS input: nav_msgs/Odometry (with NavSatFix) or gyrocompass_msgs/ShipMotion
+    NMEA = 'nmea'           # live NMEA 0183 over UDP
     TRACK = 'track'         # a track file (NMEA log, CSV, GPX; in the batch mode also a bag's /ship/motion)
 
 
 QOS_CHOICES = ('reliable', 'sensor_data')
+LIVE_INPUTS = ('odometry', 'ship_motion')
 CORRECTOR_MODES = ('none', 'manual', 'auto')
 KNOT_MPS = 1852.0 / 3600.0
 
@@ -251,6 +252,16 @@ PARAMETERS = (
     _p('motion.nmea_bind_port', INTEGER, 10110, '', 'UDP port of the NMEA 0183 input', min_value=1, max_value=65535),
     _p('motion.timeout_s', DOUBLE, 2.0, 's', 'live motion older than this is stale: the compass holds the '
        'last motion and says so', min_value=0.01, max_value=3600.0),
+    _p('motion.input', STRING, 'odometry', '', 'the message motion.source ros follows',
+       choices=LIVE_INPUTS),
+    _p('motion.odometry_topic', STRING, 'odom', '', 'nav_msgs/Odometry topic (motion.input odometry), '
+       'relative to the node\'s namespace'),
+    _p('motion.navsatfix_topic', STRING, 'fix', '', 'sensor_msgs/NavSatFix topic of the position beside the '
+       'Odometry; empty = integrate it from start.*'),
+    _p('motion.ship_motion_topic', STRING, 'ship/motion', '', 'gyrocompass_msgs/ShipMotion topic '
+       '(motion.input ship_motion), relative to the node\'s namespace'),
+    _p('motion.world_frame', STRING, 'odom', '', 'header.frame_id the Odometry must have (ENU, REP-105)'),
+    _p('motion.child_frame', STRING, 'base_link', '', 'child_frame_id the Odometry must have (the body, FLU)'),
     _p('bashirov.rotor_polar_inertia_kgm2', DOUBLE, 1.0e-3, 'kg m^2', 'C: polar moment of inertia of the rotor',
        min_value=1e-9, max_value=1e3),
     _p('bashirov.rotor_equatorial_inertia_kgm2', DOUBLE, 0.6e-3, 'kg m^2',

@@ -116,6 +116,8 @@ class MessageFactory:
         self.epoch_ns = epoch_ns
         self.rate_hz = scenario.publish_rate_hz
         self.frame_id = scenario.frame_id
+        # GyroState.motion_input: MOTION_OWN; the live node sets MOTION_LIVE or MOTION_HOLDING per block.
+        self.motion_input = 0
         self._nmea = NmeaScheduler(scenario.nmea.rate_hz) if scenario.nmea.rate_hz > 0.0 else None
         self._talker_id = scenario.nmea.talker_id
         model = scenario.model
@@ -143,7 +145,8 @@ class MessageFactory:
                                       'rate_of_turn': block.published_rate_of_turn_rad_s,
                                       'status': block.status}, own_frame)
         imu = _IMU.encode(n, {**stamp, **self._imu_columns(block, variance)}, own_frame)
-        state = _STATE.encode(n, {**stamp, **self._state_columns(block)}, {**own_frame, 'model': self.scenario.model})
+        state = _STATE.encode(n, {**stamp, **self._state_columns(block), 'motion_input': self.motion_input},
+                              {**own_frame, 'model': self.scenario.model})
         motion = _MOTION.encode(n, {**stamp, **self._motion_columns(block)},
                                 {'header.frame_id': EARTH_FRAME, 'segment_kind': block.segment_kind})
         stamps = ns.tolist()

@@ -38,3 +38,9 @@ float64 corrector_latitude   # rad, the latitude the correction was computed fro
 float64 correction           # rad, alpha* of Koshlyakov eq. (1.5) on the corrector's speed, course and latitude
 float64 corrected_heading    # rad, indicated_heading - correction, 0 = north, clockwise, in [0, 2*pi)
 float64 residual_error       # rad, corrected_heading - true_heading, wrapped to (-pi, pi]
+
+# Where the motion the model follows comes from, and whether it is current.
+uint8 MOTION_OWN = 0       # the node's own: the parameter file's manoeuvres, or a track file
+uint8 MOTION_LIVE = 1      # live input (motion.source ros or nmea), current
+uint8 MOTION_HOLDING = 2   # live input stale for motion.timeout_s: the last motion is held
+uint8 motion_input         # one of the MOTION_* constants
