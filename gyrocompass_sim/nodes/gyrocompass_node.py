@@ -174,6 +174,7 @@ class GyrocompassNode(Node):
         if self.factory is None:
             self.epoch_ns = follower.epoch_ns
             self.factory = MessageFactory(follower.scenario, follower.epoch_ns, self.get_namespace())
+        self.factory.scenario = follower.scenario  # its route grows with the input (the segments of /ship/motion)
         self.factory.motion_input = motion_input
         for block in blocks:
             encoded = self.factory.encode(block)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -40,7 +41,7 @@ from gyrocompass_sim.wire.messages import diagnostic_array
 NMEA_POLL_HZ = 100.0     # the UDP socket is read this often (a datagram waits at most 10 ms)
 HOLD_PUMP_HZ = 20.0      # while stale, held samples go out at least this often
 DIAGNOSTICS_HZ = 1.0
-THROTTLE_S = 5.0         # a rejection, a frame mismatch or a stale input is logged at most this often
+THROTTLE_S = 5.0         # each kind of rejection, and a stale input, is logged at most this often
 STATUS_NAME = 'motion input'
 # The constants of gyrocompass_msgs/GyroState.motion_input.
 MOTION_OWN, MOTION_LIVE, MOTION_HOLDING = GyroState.MOTION_OWN, GyroState.MOTION_LIVE, GyroState.MOTION_HOLDING
@@ -71,6 +72,27 @@ def carried(latitude_rad: float, longitude_rad: float, v_north_mps: float, v_eas
     latitude = latitude_rad + v_north_mps * dt_s / earth.radius_m
     middle = 0.5 * (latitude + latitude_rad)
     return latitude, float(wrap_pi(longitude_rad + v_east_mps * dt_s / (earth.radius_m * math.cos(middle))))
+
+
+class Throttle:
+    """At most one log line per kind of message every ``period_s``; the kind is the text without its numbers
+    and quoted values, so that 'speed 150.0 kn' and 'speed 160.2 kn' are one kind, a NaN and a backwards
+    stamp two. rclpy's ``throttle_duration_sec`` would hold back every reason of one call site at once."""
+
+    _VARYING = re.compile(r"'[^']*'|\*[0-9A-Fa-f]{2}|[-+]?[0-9][0-9.]*")
+
+    def __init__(self, period_s: float = THROTTLE_S) -> None:
+        self.period_ns = round(period_s * 1e9)
+        self._last_ns: dict = {}
+
+    def due(self, text: str, now_ns: int) -> bool:
+        """Whether a line of ``text``'s kind may be logged at ``now_ns`` (monotonic); if so, that is noted."""
+        kind = self._VARYING.sub('#', text)
+        last = self._last_ns.get(kind)
+        if last is not None and now_ns - last < self.period_ns:
+            return False
+        self._last_ns[kind] = now_ns
+        return True
 
 
 @dataclass
@@ -123,6 +145,7 @@ class LiveMotion:
         self._start = scenario.start
         self._was_stale = False
         self.refused = 0
+        self.throttle = Throttle()
         self.receiver = None
         self.diag_pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.status_prefix = topics.status_prefix(node.get_namespace(), node.get_name())
@@ -163,8 +186,8 @@ class LiveMotion:
     def _on_fix(self, msg) -> None:
         if msg.status.status < NavSatStatus.STATUS_FIX or not (math.isfinite(msg.latitude)
                                                                and math.isfinite(msg.longitude)):
-            self.log.warning(f'NavSatFix without a usable fix (status {msg.status.status}, latitude {msg.latitude}, '
-                             f'longitude {msg.longitude}): ignored', throttle_duration_sec=THROTTLE_S)
+            self._warn(f'NavSatFix without a usable fix (status {msg.status.status}, latitude {msg.latitude}, '
+                       f'longitude {msg.longitude}): ignored')
             return
         self._fix = _Position(stamp_to_ns(msg.header.stamp), math.radians(msg.latitude), math.radians(msg.longitude))
 
@@ -172,9 +195,9 @@ class LiveMotion:
         arrival_ns = time.monotonic_ns()
         if msg.header.frame_id != self.world_frame or msg.child_frame_id != self.child_frame:
             self.refused += 1
-            self.log.warning(f'Odometry rejected: frame_id {msg.header.frame_id!r}, child_frame_id '
-                             f'{msg.child_frame_id!r}; motion.world_frame is {self.world_frame!r}, '
-                             f'motion.child_frame {self.child_frame!r}', throttle_duration_sec=THROTTLE_S)
+            self._warn(f'Odometry rejected: frame_id {msg.header.frame_id!r}, child_frame_id '
+                       f'{msg.child_frame_id!r}; motion.world_frame is {self.world_frame!r}, '
+                       f'motion.child_frame {self.child_frame!r}', f'frame {msg.header.frame_id} {msg.child_frame_id}')
             return
         stamp_ns, orientation, body_velocity = odometry_parts(msg)
         base = self._fix if self.values['motion.navsatfix_topic'] else self._reckoned
@@ -202,8 +225,8 @@ class LiveMotion:
         now_ns = time.monotonic_ns()
         for reason in reasons:
             self.refused += 1
-            self.log.warning(f'{self.input_name}: sentence rejected: {reason} ({self.rejected} rejected '
-                             'so far)', throttle_duration_sec=THROTTLE_S)
+            self._warn(f'{self.input_name}: sentence rejected: {reason} ({self.rejected} rejected so far)',
+                       reason.split('...: ', 1)[-1])
         for sample in samples:
             self._offer(sample, now_ns)
 
@@ -222,8 +245,13 @@ class LiveMotion:
         return self.follower.rejected + self.refused
 
     def _reject(self, stamp_ns: int, reason: str) -> None:
-        self.log.warning(f'{self.input_name}: sample stamped {stamp_ns * 1e-9:.3f} s rejected: {reason} '
-                         f'({self.rejected} rejected so far)', throttle_duration_sec=THROTTLE_S)
+        self._warn(f'{self.input_name}: sample stamped {stamp_ns * 1e-9:.3f} s rejected: {reason} '
+                   f'({self.rejected} rejected so far)', reason)
+
+    def _warn(self, line: str, kind: str | None = None) -> None:
+        """Log ``line`` unless a line of its kind (``kind``, default the line) was logged within THROTTLE_S."""
+        if self.throttle.due(line if kind is None else kind, time.monotonic_ns()):
+            self.log.warning(line)
 
     # ---- outputs -----------------------------------------------------------------------
 
@@ -233,11 +261,11 @@ class LiveMotion:
         stale = self.follower.epoch_ns is not None and self.follower.stale(now_ns)
         if stale and not self._was_stale:
             timeout_s = self.values['motion.timeout_s']
+            self.throttle.due('stale', now_ns)  # the repeats below come THROTTLE_S after this line
             self.log.warning(f'{self.input_name}: no sample for motion.timeout_s = {timeout_s:g} s; holding the last '
                              'motion')
         elif stale:
-            self.log.warning(f'{self.input_name}: still stale, holding the last motion',
-                             throttle_duration_sec=THROTTLE_S)
+            self._warn(f'{self.input_name}: still stale, holding the last motion', 'stale')
         elif self._was_stale:
             self.log.info(f'{self.input_name}: input is back; following it again')
         self._was_stale = stale
