@@ -224,7 +224,8 @@ def start_error(args, tmp_path=None):
     (['-p', 'corrector.mode:=gps'], "corrector.mode = 'gps'"),
     (['-p', 'start.latitude_deg:=88.8', '-p', 'start.heading_deg:=270.0', '-p', 'start.speed_kn:=20.0'],
      'segment 0 (cruise) at latitude 88.80'),
-    (['-p', 'motion.source:=nmea'], "motion.source = 'nmea': the node follows 'scripted' motion or a 'track' file"),
+    (['-p', 'motion.source:=nmea', '-p', 'maneuvers.kinds:=[cruise]', '-p', 'maneuvers.durations_s:=[60.0]',
+      '-p', 'maneuvers.turn_rates_dps:=[0.0]', '-p', 'maneuvers.speeds_kn:=[0.0]'], 'maneuvers.kinds must be empty'),
 ])
 def test_invalid_start_up_values_exit_with_one_line(args, match):
     returncode, lines = start_error(args)

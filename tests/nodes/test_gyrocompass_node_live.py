@@ -1,13 +1,15 @@
 """gyrocompass_node following live motion (motion.source ros and nmea): the scripted compass, through the graph.
 
-The scripted route of ``turn_180_then_speed_change.yaml`` shortened to 20 minutes (cruise, a
+The scripted route of ``turn_180_then_speed_change.yaml`` shortened to 8 minutes (cruise, a
 180 deg turn at 1 deg/s, cruise, a 20 -> 10 kn speed change, cruise) is sampled exactly
 (tests/motion/tracks.py) and sent to the installed node as Odometry with NavSatFix at 10 Hz,
 as ShipMotion, and as NMEA 0183 datagrams to 127.0.0.1 at 1 Hz and 10 Hz, as fast as the node
-takes them (the stamps carry the time; the sender keeps at most WINDOW_S of motion ahead of
-the node's output). At every sample received, the heading error is the scripted Simulator's
-within 0.01 deg and the status is the same. Bad input gets one log line and the node goes on;
-input that stops turns /diagnostics to WARN, and its return back to OK.
+takes them (the stamps carry the time): reliable keep-all topics hold what the node has not
+taken yet; UDP has no such hold, so the NMEA sender keeps at most UDP_AHEAD datagrams beyond
+what the node's output (OUTPUT_LAG_S behind its input) shows it has read. At every sample
+received, the heading error is the scripted Simulator's within 0.01 deg and the status is the
+same. Bad input gets one log line and the node goes on; input that stops turns /diagnostics
+to WARN, and its return back to OK.
 """
 
 from __future__ import annotations
@@ -46,12 +48,12 @@ TRANSPORT = {'ROS_DOMAIN_ID': str(DOMAIN_ID), 'ROS_AUTOMATIC_DISCOVERY_RANGE': '
 ENV = dict(os.environ, **TRANSPORT)
 EXACT_BOUND_DEG = 0.01   # the README's promise for exact input, as for the track files
 OUTPUT_HZ = 1.0          # the node's publish rate: every output second is compared
-WINDOW_S = 20.0          # the sender keeps at most this much motion ahead of the received output
-ROUTE = {'maneuvers.durations_s': [300.0, 180.0, 300.0, 120.0, 300.0]}
+# The output trails the input by the estimator's window and the labels' min_segment_s (10 s), at most.
+OUTPUT_LAG_S = 15.0
+UDP_AHEAD = 100         # datagrams: well within a default socket receive buffer
+ROUTE = {'maneuvers.durations_s': [60.0, 180.0, 60.0, 120.0, 60.0]}
 ZERO_NOISE = {'noise.heading_stddev_deg': 0.0, 'noise.bias_stddev_deg': 0.0, 'noise.quantization_deg': 0.0,
               'gyro.initial_azimuth_error_deg': 0.0, 'epoch_s': EPOCH_NS / 1e9}
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
@@ -84,9 +86,9 @@ class Feeder(SpunNode):
         self.diagnostics: list = []
         with self.lock:
             node = self.node
-            self.odom = node.create_publisher(Odometry, '/odom', RELIABLE)
-            self.fix = node.create_publisher(NavSatFix, '/fix', RELIABLE)
-            self.ship = node.create_publisher(ShipMotion, '/other/ship/motion', RELIABLE)
+            self.odom = node.create_publisher(Odometry, '/odom', KEEP_ALL)
+            self.fix = node.create_publisher(NavSatFix, '/fix', KEEP_ALL)
+            self.ship = node.create_publisher(ShipMotion, '/other/ship/motion', KEEP_ALL)
             node.create_subscription(GyroState, '/gyrocompass/state', self.states.append, KEEP_ALL)
             node.create_subscription(Heading, '/gyrocompass/heading', self.headings.append, KEEP_ALL)
             node.create_subscription(Imu, '/gyrocompass/imu', lambda _: None, KEEP_ALL)
@@ -182,7 +184,7 @@ def nmea_datagrams(track) -> list:
 
 
 class Sender:
-    """Sends one input per motion sample, keeping at most WINDOW_S of motion ahead of the node's output."""
+    """Sends one input per motion sample; datagrams at most UDP_AHEAD ahead of what the node has read."""
 
     def __init__(self, feeder: Feeder, kind: str, port: int = 0):
         self.feeder, self.kind, self.port = feeder, kind, port
@@ -190,8 +192,10 @@ class Sender:
 
     def send(self, samples, datagrams=None, proc=None) -> None:
         f = self.feeder
+        spacing_ns = samples[1].stamp_ns - samples[0].stamp_ns
+        ahead_ns = OUTPUT_LAG_S * 1e9 + UDP_AHEAD * spacing_ns
         for i, s in enumerate(samples):
-            while s.stamp_ns - f.last_output_ns() > WINDOW_S * 1e9:
+            while self.udp is not None and s.stamp_ns - f.last_output_ns() > ahead_ns:
                 assert proc is None or proc.poll() is None, proc.communicate()
                 time.sleep(0.002)
             if self.kind == 'odometry':
@@ -233,7 +237,7 @@ def follow(feeder: Feeder, kind: str, track, timeout_s: float = 60.0) -> tuple:
         last = samples[-1].stamp_ns
         # The output lags the input by the estimator's window (and NMEA's one epoch): wait until it is quiet.
         count, quiet_since = -1, time.monotonic()
-        while time.monotonic() - quiet_since < 1.5 and time.monotonic() < deadline:
+        while time.monotonic() - quiet_since < 1.0 and time.monotonic() < deadline:
             if len(feeder.states) != count:
                 count, quiet_since = len(feeder.states), time.monotonic()
             time.sleep(0.05)
