@@ -38,9 +38,7 @@ SPEED_MPS = 10.0
 TURN_RATE_RAD_S = math.radians(1.0)
 NODE_PARAMETERS = {'publish_rate_hz': INPUT_HZ, 'publish_ship': False, 'nmea.rate_hz': 0.0, 'wait_for_subscribers': 1,
                    'motion.source': 'ros', 'motion.odometry_topic': ODOM, 'motion.navsatfix_topic': '',
-                   'start.latitude_deg': 55.0, 'start.heading_deg': 0.0, 'start.speed_kn': SPEED_MPS * 3600 / 1852,
-                   'maneuvers.kinds': [], 'maneuvers.durations_s': [], 'maneuvers.turn_rates_dps': [],
-                   'maneuvers.speeds_kn': []}
+                   'start.latitude_deg': 55.0, 'start.heading_deg': 0.0, 'start.speed_kn': SPEED_MPS * 3600 / 1852}
 
 
 def odometry(stamp_ns: int, t_s: float):
