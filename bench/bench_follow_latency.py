@@ -11,8 +11,12 @@ Which input produced which heading: the causal estimator makes the motion final 
 sample once a later input has filled that sample's window (``motion.lag_s``), so a heading
 is produced by the input whose arrival made it final. The same inputs are offered here to
 a LiveFollower of the same scenario afterwards, which gives for every heading sample the
-input that released it; latency = the heading's receive time - that input's send time
-(both wall clock, one machine).
+input that released it. Most inputs release one heading; the one that settles the first
+segment label (after min_segment_s, 10 s) releases the ten seconds before it at once. Per
+input that released headings, latency = the arrival of the last heading it released - its
+send time (both wall clock, one machine): a burst counts once, at its end. ``value`` counts
+the steady state, the inputs sent from START_UP_DRAIN_S after that first release on; the
+start-up's own figures are reported beside it (``start_up``).
 
 ``value`` = p99 of that latency, ms (goal <= 5 ms). The baseline, measured in the same run:
 the p99 of the plain transport, the same Odometry messages' receive time at the receiver
@@ -30,8 +34,11 @@ import tempfile
 import time
 
 INPUT_HZ = 100.0
-DURATION_S = float(os.environ.get('BENCH_FOLLOW_LATENCY_S', '30'))
-WARMUP_S = 2.0          # inputs sent before this are not counted (discovery, the first pieces)
+DURATION_S = float(os.environ.get('BENCH_FOLLOW_LATENCY_S', '45'))
+# The start-up: until the first segment label settles (min_segment_s after the first input) the
+# node holds every heading back; the input that settles it releases them all, and the backlog
+# that leaves takes a few seconds to drain. Steady state is counted from this long after it.
+START_UP_DRAIN_S = 5.0
 GOAL_MS = 5.0
 ODOM = '/odom'
 SPEED_MPS = 10.0
@@ -146,14 +153,17 @@ def run() -> dict:
         heading, odom = data[common.HEADING], data[ODOM]
         release = released_by(sent, params_file)
     epoch_ns = sent[0]
-    counted_from = sent[0] + int(WARMUP_S * 1e9)
-    follow_ms = []
+    done_ns: dict = {}  # input -> arrival of the last heading it released
     for recv_ns, stamp_ns in zip(heading['recv_ns'], heading['stamps_ns']):
         seq = round((stamp_ns - epoch_ns) * INPUT_HZ * 1e-9)  # stamps are epoch + k / rate
         i = release.get(seq)
-        if i is None or sent[i] < counted_from:
-            continue
-        follow_ms.append((recv_ns - sent[i]) * 1e-6)
+        if i is not None:
+            done_ns[i] = max(done_ns.get(i, 0), recv_ns)
+    if not release:
+        raise RuntimeError('the follower released no heading')
+    counted_from = sent[min(release.values())] + int(START_UP_DRAIN_S * 1e9)
+    follow_ms = [(done_ns[i] - sent[i]) * 1e-6 for i in sorted(done_ns) if sent[i] >= counted_from]
+    start_up_ms = [(done_ns[i] - sent[i]) * 1e-6 for i in sorted(done_ns) if sent[i] < counted_from]
     transport_ms = [(r - s) * 1e-6 for r, s in zip(odom['recv_ns'], odom['stamps_ns']) if s >= counted_from]
     if not follow_ms or not transport_ms:
         raise RuntimeError(f'nothing to measure: {len(follow_ms)} headings, {len(transport_ms)} odometry messages')
@@ -173,10 +183,13 @@ def run() -> dict:
                                                             'ms, same run',
         'goal_ms': GOAL_MS, 'meets_goal': value <= GOAL_MS, 'input_hz': INPUT_HZ, 'duration_s': DURATION_S,
         'inputs_sent': len(sent), 'headings_received': heading['count'], 'follow': stats(follow_ms),
-        'transport': stats(transport_ms),
-        'summary': f'{len(follow_ms)} headings at 100 Hz Odometry input: latency p50/p99/max '
+        'transport': stats(transport_ms), 'start_up': stats(start_up_ms) if start_up_ms else {},
+        'start_up_meaning': 'the inputs from the first release (the first segment label settled) to '
+                            f'{START_UP_DRAIN_S:g} s after it, not in value',
+        'summary': f'steady state, {len(follow_ms)} inputs that released headings at 100 Hz: latency p50/p99/max '
                    f'{p(follow_ms, 50):.3g}/{value:.3g}/{max(follow_ms):.3g} ms (goal <= {GOAL_MS:g}); transport '
-                   f'alone p50/p99 {p(transport_ms, 50):.3g}/{baseline:.3g} ms',
+                   f'alone p50/p99 {p(transport_ms, 50):.3g}/{baseline:.3g} ms; start-up (the first label settling, '
+                   f'{len(start_up_ms)} inputs) p99 {p(start_up_ms, 99):.3g} ms',
     }}
 
 

@@ -91,6 +91,7 @@ class GyrocompassNode(Node):
         self._corrector_changed = False
         self._ack_timeout_s = ACK_TIMEOUT_S
         self._since_ack = 0
+        self._acked_at = time.monotonic()
         # Live input: the follower runs the model, and the factory waits for the first sample's stamp.
         self.live = LiveMotion(self, s, self._values, receiver_qos(s.qos)) if live else None
         self.simulator = None if live else Simulator(s)
@@ -168,8 +169,10 @@ class GyrocompassNode(Node):
     def publish_live_blocks(self, follower, blocks, motion_input: int) -> None:
         """Publish the samples of ``blocks``, newly final in ``follower``; GyroState.motion_input says how current.
 
-        Every PACING_SAMPLES samples the node waits for reliable subscribers to acknowledge, so
-        input that arrives faster than they take it is held in the input's queue, not dropped here.
+        When PACING_SAMPLES samples have gone out faster than twice real time (a burst, or input
+        replayed faster than real time) the node waits for reliable subscribers to acknowledge, so
+        input that arrives faster than they take it is held in the input's queue, not dropped here;
+        input at its real rate is not held up by acknowledgements (they come with the heartbeats).
         """
         if self.factory is None:
             self.epoch_ns = follower.epoch_ns
@@ -180,8 +183,10 @@ class GyrocompassNode(Node):
             encoded = self.factory.encode(block)
             for i in range(len(block)):
                 if self._since_ack >= PACING_SAMPLES:
-                    self._wait_for_subscribers()
-                    self._since_ack = 0
+                    now = time.monotonic()
+                    if now - self._acked_at < 0.5 * PACING_SAMPLES / follower.scenario.publish_rate_hz:
+                        self._wait_for_subscribers()
+                    self._since_ack, self._acked_at = 0, time.monotonic()
                 self._since_ack += 1
                 if not self._publish_sample(encoded.sample_records(i)):
                     return

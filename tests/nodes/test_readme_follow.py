@@ -57,16 +57,19 @@ def test_the_readme_s_follow_example_runs_as_written():
     with sim.lock:
         odom = sim.node.create_publisher(Odometry, '/vessel/odom', KEEP_ALL)
         fix = sim.node.create_publisher(NavSatFix, '/vessel/gnss/fix', KEEP_ALL)
-        sim.node.create_subscription(GyroState, '/gyrocompass/state', states.append, KEEP_ALL)
+        state_sub = sim.node.create_subscription(GyroState, '/gyrocompass/state', states.append, KEEP_ALL)
     proc = subprocess.Popen(argv, env=dict(os.environ, **TRANSPORT), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     track = straight(n=40, speed_kn=12.0, course_deg=30.0, latitude_deg=54.5)
     try:
         deadline = time.monotonic() + 30.0
-        while odom.get_subscription_count() == 0 or fix.get_subscription_count() == 0:
+        # Both ways matched: the node's subscriptions to the simulator, and its publisher to this listener.
+        while odom.get_subscription_count() == 0 or fix.get_subscription_count() == 0 or \
+                state_sub.get_publisher_count() == 0:
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline, 'the node did not subscribe to the remapped topics'
             time.sleep(0.05)
+        time.sleep(0.5)  # the node's side of the match settles too
         for s in track.samples():
             f = NavSatFix(latitude=math.degrees(s.latitude_rad), longitude=math.degrees(s.longitude_rad),
                           status=NavSatStatus(status=NavSatStatus.STATUS_FIX))
