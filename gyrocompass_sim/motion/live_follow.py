@@ -40,11 +40,14 @@ Rules:
    frozen-time verdict of the open-ended cruise.
 4. **Hold on stale input.** After motion.timeout_s of arrival time with no accepted
    sample, the last motion is held: synthetic samples at the last input spacing, stamps =
-   last stamp + elapsed arrival time, constant velocity and heading, the position dead
-   reckoned, are fed to the estimator, so headings keep coming at the publish rate and
-   ``holding`` is True. A sample that returns is screened against the last real one and
-   continues from the held motion; one whose stamp is not after the held motion is
-   rejected with a reason.
+   last stamp + elapsed arrival time - timeout_s, constant velocity and heading, the
+   position dead reckoned, are fed to the estimator, so headings keep coming at the
+   publish rate, timeout_s + the estimator's lag behind real time, and ``holding`` is
+   True. (Held after a turn, the motion changes label: like any change of label that
+   delays output by up to min_segment_s.) Running timeout_s behind lets input that
+   returns with stamps up to timeout_s late land after the held motion; it is screened
+   against the last real sample and continues from the held motion, and a sample whose
+   stamp is not after the held motion is rejected with a reason.
 5. **Refusals.** As the scripted mode refuses a route: a sample at |latitude| >= 89.9 deg,
    or where V = R U cos(phi) + v_E falls below 1 % of R U (alpha* = v_N / V singular), is
    rejected with a reason, and the follower goes on.
@@ -56,8 +59,8 @@ GNSS-like noise (0.05 kn, 0.2 deg, 3 m; a 1200 s route with a turn and a speed c
 seeds 1-5) gives at most 0.023 deg of heading error difference and 0.58 nu of Omega
 difference, whatever lag_s (1, 5 s: the knot values are the noisy samples', so their
 differences reach Omega); bounds 0.05 deg and 0.8 nu. offer() + blocks() per sample of
-100 Hz input in steady cruise (10 Hz out, 2 shared cores under load): median 0.6 ms,
-p99 3.6 ms.
+100 Hz input in steady cruise, 10 Hz out: median 0.65 ms, p99 3.1 ms of the thread's CPU
+time (wall clock p99 3.6 to 13.5 ms, on 2 cores shared by five busy processes).
 """
 
 from __future__ import annotations
@@ -102,7 +105,10 @@ class LiveSegment(MeasuredSegment):
 
     def kinematics(self, tau_s):
         """At the stretch's own sample times ``t_s`` (tau_s = t_s - start_time_s): start_time_s + tau_s need
-        not give t_s back bit for bit, and the knot interval a time falls in must not depend on the stretch."""
+        not give t_s back bit for bit, and the knot interval a time falls in must not depend on the stretch.
+        Without ``t_s``, at start_time_s + tau_s (within the stretch's knots)."""
+        if self.t_s is None:
+            return super().kinematics(tau_s)
         return self.motion.kinematics(self.t_s)
 
 
@@ -123,6 +129,25 @@ class KnotRoute:
         return self.planned.end_time_s
 
 
+class LabelledRoute:
+    """The labelled segments of live motion emitted so far: what MessageFactory reads of a route.
+
+    ``planned[i]`` is segment i (its kind, start and index; its duration inf, as live input
+    does not know when a segment will end), from the first block that has a sample of it.
+    """
+
+    def __init__(self, start: ShipState, earth: Earth):
+        self.start = start
+        self.earth = earth
+        self.planned: list = []
+        self.maneuvers_duration_s = 0.0
+
+    def segment_at(self, t_s: float) -> MeasuredSegment:
+        """The segment in progress at ``t_s`` (s), among those emitted."""
+        k = bisect.bisect_right([p.start_time_s for p in self.planned], t_s) - 1
+        return self.planned[max(k, 0)]
+
+
 class _Pieces:
     """A list that forgets its head: index i stays valid until drop_before(j > i)."""
 
@@ -136,7 +161,7 @@ class _Pieces:
 
     def __getitem__(self, i: int):
         if i < self._offset:
-            raise IndexError(f'knot interval {i} is forgotten')
+            raise IndexError(f'span {i} is forgotten')
         return self._items[i - self._offset]
 
     def append(self, piece: MeasuredSegment) -> None:
@@ -267,6 +292,7 @@ class LiveFollower:
         self._lat: list = []      # phi at each knot, rad
         self._lon: list = []      # lambda at each knot, rad
         self._route: KnotRoute | None = None
+        self._labelled: LabelledRoute | None = None
         self._scenario: Scenario | None = None
         self._sim: Simulator | None = None
         self._pieces_done = 0     # knot intervals labelled
@@ -367,7 +393,10 @@ class LiveFollower:
 
     @property
     def scenario(self) -> Scenario:
-        """The scenario on the live route so far (what MessageFactory needs); the given one before any motion."""
+        """The scenario on the live route so far (what MessageFactory needs); the given one before any motion.
+
+        Its route is the LabelledRoute of the segments emitted so far, growing as blocks are emitted.
+        """
         return self._scenario if self._scenario is not None else self._base
 
     def _take_pieces(self) -> None:
@@ -416,9 +445,11 @@ class LiveFollower:
     def _start_route(self, start: ShipState, span: MeasuredSegment) -> None:
         self._route = KnotRoute(start, self.earth)
         self._route.planned.append(span)
-        self._scenario = dataclasses.replace(self._base, route=self._route, start=start, segments=())
-        # The simulator runs open-ended: the follower itself stops at duration_s.
-        self._sim = Simulator(dataclasses.replace(self._scenario, duration_s=0.0))
+        self._labelled = LabelledRoute(start, self.earth)
+        self._scenario = dataclasses.replace(self._base, route=self._labelled, start=start, segments=())
+        # The simulator runs open-ended on the spans: the follower itself stops at duration_s.
+        self._sim = Simulator(dataclasses.replace(self._base, route=self._route, start=start, segments=(),
+                                                  duration_s=0.0))
         self._sim.gyro = _LiveGyro(self._sim.scenario, self._span_starts)
 
     # -- the output ----------------------------------------------------------------------------
@@ -474,6 +505,9 @@ class LiveFollower:
         motion = MeasuredMotion(v_north, v_east, heading, ShipState(self._lat[a], self._lon[a], 0.0, 0.0))
         planned = LiveSegment(index, Segment(label, math.inf, turn_rate_rad_s), self._times[first],
                               ShipState(self._lat[first], self._lon[first], 0.0, 0.0), motion, judged, turn_unstable, t)
+        if index == len(self._labelled.planned):
+            self._labelled.planned.append(dataclasses.replace(planned, t_s=None))
+        self._labelled.maneuvers_duration_s = float(t[-1])
         return self._sim.block(planned, ks, t)
 
     def _turn_verdict(self, index: int, first: int, i: int, end: int) -> tuple | None:
