@@ -28,7 +28,7 @@ from gyrocompass_sim.wire.cdr import string_of_cdr
 from gyrocompass_sim.wire.messages import MessageFactory, to_time
 from gyrocompass_sim.nodes.qos_profiles import PACING_SAMPLES, receiver_qos, topic_qos, use_fast_heartbeat
 from gyrocompass_sim.nodes.entry import run_node, stop_requested
-from gyrocompass_sim.nodes.live_motion import LiveMotion, encoding_scenario
+from gyrocompass_sim.nodes.live_motion import LiveMotion
 from gyrocompass_sim.nodes.ros_parameters import declare_and_read, init_node
 from gyrocompass_sim.wire.nmea import UdpSender
 from gyrocompass_sim.motion.follow import follow_track_file
@@ -176,8 +176,8 @@ class GyrocompassNode(Node):
         """
         if self.factory is None:
             self.epoch_ns = follower.epoch_ns
-            self.factory = MessageFactory(encoding_scenario(follower.scenario), follower.epoch_ns,
-                                          self.get_namespace())
+            # The follower's scenario: its route holds the segments emitted so far, and grows in place.
+            self.factory = MessageFactory(follower.scenario, follower.epoch_ns, self.get_namespace())
         self.factory.motion_input = motion_input
         for block in blocks:
             encoded = self.factory.encode(block)

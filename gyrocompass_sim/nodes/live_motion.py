@@ -17,12 +17,10 @@ holds the last motion. ``/diagnostics`` carries the input's state at 1 Hz.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 import math
 import re
 import time
-from types import SimpleNamespace
 
 from diagnostic_msgs.msg import DiagnosticArray
 from gyrocompass_msgs.msg import GyroState, ShipMotion
@@ -74,22 +72,6 @@ def carried(latitude_rad: float, longitude_rad: float, v_north_mps: float, v_eas
     latitude = latitude_rad + v_north_mps * dt_s / earth.radius_m
     middle = 0.5 * (latitude + latitude_rad)
     return latitude, float(wrap_pi(longitude_rad + v_east_mps * dt_s / (earth.radius_m * math.cos(middle))))
-
-
-class _OpenEndedSegments:
-    """Every index's planned segment is open-ended: what MessageFactory reads as /ship/motion's segment_duration."""
-
-    _OPEN = SimpleNamespace(segment=SimpleNamespace(duration_s=math.inf))
-
-    def __getitem__(self, index: int):
-        return self._OPEN
-
-
-def encoding_scenario(scenario: Scenario) -> Scenario:
-    """``scenario`` for MessageFactory: a live segment's length is not known while its samples go out
-    (its end lies in input not yet received), so its duration is inf, as for the open-ended cruise;
-    the follower's route indexes the integrator's spans, not the blocks' segment_index."""
-    return dataclasses.replace(scenario, route=SimpleNamespace(planned=_OpenEndedSegments()))
 
 
 class Throttle:

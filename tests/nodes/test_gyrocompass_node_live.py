@@ -14,6 +14,7 @@ to WARN, and its return back to OK.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import random
@@ -358,15 +359,24 @@ def test_input_that_stops_turns_diagnostics_to_warn_and_back(feeder, route):
         wait_until(lambda: level_of_last() == 1, proc, 10.0, 'no WARN on /diagnostics after the input stopped')
         # The input comes back on the ship's time, which went on while it was silent: after the held motion.
         gap = round((time.monotonic() - stopped + 1.0) * 10.0)
-        for s in samples[50 + gap:150 + gap]:
+        back = iter(samples[50 + gap:])
+        deadline = time.monotonic() + 10.0
+        while level_of_last() != 0:  # input goes on until the OK is seen (it would go stale again without)
+            assert proc.poll() is None and time.monotonic() < deadline, 'no OK after the input came back'
+            feeder.odom.publish(odometry(next(back)))
+            time.sleep(0.01)
+        for s in itertools.islice(back, 30):  # a little more, so that the node is still following when stopped
             feeder.odom.publish(odometry(s))
             time.sleep(0.01)
-        wait_until(lambda: level_of_last() == 0, proc, 10.0, 'no OK on /diagnostics after the input came back')
     finally:
         status, stderr = stop(proc)
     assert status == 0 and 'Traceback' not in stderr, stderr
-    one_line(stderr, 'holding the last motion')
-    one_line(stderr, 'following it again')
+    # One warning when it went stale (its repeats come 5 s apart), one line when it came back; after
+    # the test's input ends it may go stale once more before the node is stopped.
+    lines = stderr.splitlines()
+    back = [i for i, line in enumerate(lines) if 'following it again' in line]
+    assert len(back) == 1, ('recovery lines', stderr)
+    assert len([line for line in lines[:back[0]] if 'holding the last motion' in line]) == 1, ('stale lines', stderr)
 
 
 def test_a_bind_failure_is_one_line_and_exit_2():
