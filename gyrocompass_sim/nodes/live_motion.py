@@ -28,6 +28,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import NavSatFix, NavSatStatus
 
 from gyrocompass_sim.motion.config import motion_config
+from gyrocompass_sim.motion.live_follow import LiveFollower
 from gyrocompass_sim.motion.nmea_udp import NmeaUdpReceiver
 from gyrocompass_sim.motion.odometry import odometry_sample
 from gyrocompass_sim.motion.samples import MotionSample
@@ -118,7 +119,7 @@ class LiveMotion:
     """The live input of one gyrocompass_node: subscriptions or socket, the follower, and what it makes final.
 
     Args:
-        node: the GyrocompassNode (its logger, its publishers, its ``publish_blocks``).
+        node: the GyrocompassNode (its logger, its scenario, its ``publish_live_blocks``).
         scenario: the node's scenario (``motion.source`` ros or nmea).
         values: the node's parameter values.
         qos: the input subscriptions' QoS profile.
@@ -131,8 +132,6 @@ class LiveMotion:
         self.node = node
         self.log = node.get_logger()
         self.source = params.MotionSource(values['motion.source'])
-        from gyrocompass_sim.motion.live_follow import LiveFollower
-
         self.follower = LiveFollower(scenario, motion_config(scenario.parameter_dict))
         self.earth = scenario.earth
         self.values = values
