@@ -77,6 +77,12 @@ def init_node(node: Node, name: str, **kwargs) -> None:
     except (InvalidParameterValueException, InvalidParameterTypeException) as err:
         text = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise params.ConfigError(f'parameter {text}') from None
+    except ValueError as err:
+        # rcl gives an empty YAML sequence no type, and rclpy refuses to declare an untyped override.
+        if 'PARAMETER_NOT_SET' not in str(err):
+            raise
+        raise params.ConfigError('a parameter is given as an empty list ([]), which has no type in ROS 2 '
+                                 'parameters (rcl reads it as unset); leave the parameter out, or give a non-empty list') from None
     files = parameter_files(_STARTED_WITH) if kwargs.get('use_global_arguments', True) else []
     for path in files + parameter_files(kwargs.get('cli_args') or []):
         parameter_file.read_parameter_file(path, node.get_fully_qualified_name())

@@ -1,7 +1,8 @@
 """Bad parameters that rclpy or the OS refuse deep inside a node's start-up end in one line naming the
 parameter and exit status 2, never a traceback: an unresolvable NMEA host, a use_sim_time that is not
 a boolean, an input_depth that is not an integer, a scenario_file that is not a string, a topic or
-config_node of recorder_node that is no valid ROS name (refused before its bag is created); a
+config_node of recorder_node that is no valid ROS name (refused before its bag is created), a list
+parameter given as []; a
 ``--params-file`` that is no parameter file, or has no section for the node, for every node."""
 
 import os
@@ -23,6 +24,8 @@ CASES = [
     ('recorder_node', ['config_node:=not a node'], 'parameter config_node'),
     ('stability_node', ['input_depth:=1.5'], 'parameter input_depth = 1.5: must be an integer'),
     ('stability_node', ['scenario_file:=123'], 'parameter scenario_file = 123: must be a string'),
+    # rcl reads [] as an untyped (unset) value, which rclpy's declaration of overrides raises on.
+    ('gyrocompass_node', ['maneuvers.kinds:=[]'], 'given as an empty list ([])'),
 ]
 
 
@@ -63,6 +66,14 @@ def test_use_sim_time_foo_in_a_params_file_is_exactly_one_line(tmp_path):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "parameter use_sim_time = 'foo': must be true or false" in lines[0], result.stderr
 
+
+
+def test_an_empty_list_in_a_params_file_is_exactly_one_line(tmp_path):
+    (tmp_path / 'p.yaml').write_text('/**/gyrocompass_node:\n  ros__parameters:\n    maneuvers.kinds: []\n')
+    result = start('gyrocompass_node', tmp_path, '-p', 'duration_s:=1.0', '--params-file', str(tmp_path / 'p.yaml'))
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and 'given as an empty list ([])' in lines[0], result.stderr
 
 NODES = ('gyrocompass_node', 'stability_node', 'recorder_node', 'heading_monitor')
 # kind: (the file's bytes, what the line says about it)
