@@ -82,7 +82,8 @@ def init_node(node: Node, name: str, **kwargs) -> None:
         if 'PARAMETER_NOT_SET' not in str(err):
             raise
         raise params.ConfigError('a parameter is given as an empty list ([]), which has no type in ROS 2 '
-                                 'parameters (rcl reads it as unset); leave the parameter out, or give a non-empty list') from None
+                                 'parameters (rcl reads it as unset); leave the parameter out, '
+                                 'or give a non-empty list') from None
     files = parameter_files(_STARTED_WITH) if kwargs.get('use_global_arguments', True) else []
     for path in files + parameter_files(kwargs.get('cli_args') or []):
         parameter_file.read_parameter_file(path, node.get_fully_qualified_name())
