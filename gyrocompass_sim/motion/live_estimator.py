@@ -298,6 +298,15 @@ class LiveEstimator:
             raise ValueError(f'knots {first}..{last}: only {kept}..{self.knots_fixed - 1} are fixed and kept')
         return tuple(self._cubic(component, first, last) for component in range(3))
 
+    def knot_values(self, first: int, stop: int) -> tuple:
+        """(values, slopes) of (v_N, v_E, heading) at the fixed knots first..stop-1, each of shape (3, n), none
+        of them forgotten: what the pieces from those knots start with (cubics' two lowest coefficients)."""
+        kept = self._values[0].offset
+        if not kept <= first <= stop <= self.knots_fixed:
+            raise ValueError(f'knots {first}..{stop - 1}: only {kept}..{self.knots_fixed - 1} are fixed and kept')
+        return (np.array([part[first:stop] for part in self._values]),
+                np.array([part[first:stop] for part in self._slopes]))
+
     def motion(self) -> MeasuredMotion | None:
         """The motion over the fixed pieces; None before the first piece is fixed."""
         n = self.knots_fixed

@@ -201,6 +201,43 @@ class _LiveGyro(KoshlyakovGyro):
         return np.where(np.abs(omega) >= self.nu, UNSTABLE, status).astype(np.uint8)
 
 
+class _TurnSums:
+    """What rule 3's verdicts read of one turn's judged knots, kept as they are passed: the turn is judged
+    on knots a..b (b growing checkpoint by checkpoint), and only a's time, heading and position, the
+    extremes of the rate of turn at a..b-1 and the sum of the speeds there are needed, so each knot is read
+    once and none need be kept behind b.
+
+    Args:
+        a: the first judged knot.
+        t_s: its time, s.
+        state: its (latitude, longitude, wrapped heading) and 0 speed (the mean speed replaces it).
+        psi_rad: its unwrapped heading, rad.
+    """
+
+    def __init__(self, a: int, t_s: float, state: ShipState, psi_rad: float):
+        self.a = a
+        self.t_s = t_s
+        self.state = state
+        self.psi_rad = psi_rad
+        self.b = a                  # knots a..b-1 are summed
+        self.rate_min = math.inf
+        self.rate_max = -math.inf
+        self.speed_sum = 0.0
+
+    def advance(self, b: int, values: np.ndarray, slopes: np.ndarray) -> None:
+        """Add knots self.b..b-1, whose (values, slopes) are given (LiveEstimator.knot_values)."""
+        if values.shape[1]:
+            self.rate_min = min(self.rate_min, float(np.min(slopes[2])))
+            self.rate_max = max(self.rate_max, float(np.max(slopes[2])))
+            self.speed_sum += float(np.sum(np.hypot(values[0], values[1])))
+        self.b = b
+
+    def max_rate_deviation(self, mean_rate: float) -> float:
+        """max |rate - mean_rate| over the knots summed: the same bits as over every rate (rounding is
+        monotone, so the extremes of rate - mean_rate are those of the extreme rates)."""
+        return max(abs(self.rate_max - mean_rate), abs(self.rate_min - mean_rate))
+
+
 class CausalLabels:
     """The labels of knot intervals as they become final (rule 2 of the module docstring).
 
@@ -313,6 +350,7 @@ class LiveFollower:
         self._raw_labels = dataclasses.replace(self._labels_config, min_segment_s=0.0)
         self._next_k = 0
         self._verdicts: dict = {}
+        self._turn_sums: dict = {}    # (run index, first knot) -> _TurnSums of a turn being judged
         self._last_real: MotionSample | None = None
         self._hold_step_ns = round(1e9 / self._rate_hz)
         self._held = 0          # synthetic samples fed since the last real one
@@ -518,7 +556,8 @@ class LiveFollower:
         index = next((j for j, r in enumerate(runs) if r[2] > i_next), len(runs) - 1)
         label, first, _ = runs[index]
         if label == SegmentKind.TURN.value:
-            keep = min(keep, first)
+            sums = self._turn_sums.get((index, first))
+            keep = min(keep, sums.b if sums is not None else first)
         self._estimator.forget_before(keep)   # it keeps the times its windows still need
         self._lat.drop_before(keep)
         self._lon.drop_before(keep)
@@ -528,6 +567,7 @@ class LiveFollower:
             part.unpin_except(pinned)
         # The segments before the next sample's are done: so are their turn verdicts.
         self._verdicts = {key: v for key, v in self._verdicts.items() if key[0] >= index}
+        self._turn_sums = {key: v for key, v in self._turn_sums.items() if key[0] >= index}
 
     def _first_k_from(self, t_s: float) -> int:
         """The first sample number k with k / rate >= t_s."""
@@ -557,40 +597,54 @@ class LiveFollower:
         n = max(1, math.floor((self._times[i] - self._times[first]) / TURN_VERDICT_EVERY_S))
         key = (index, n)
         if key not in self._verdicts:
-            checkpoint = self._checkpoint(first, n)
+            checkpoint = self._checkpoint(index, first, n)
             if checkpoint is None:
                 return None
+            # Samples come in order: no later one reads an earlier checkpoint of this turn.
+            self._verdicts = {k: v for k, v in self._verdicts.items() if k[0] != index or k[1] > n}
             self._verdicts[key] = self._floquet(index, first, checkpoint)
-        following = self._checkpoint(first, n + 1)
+        following = self._checkpoint(index, first, n + 1)
         return self._verdicts[key], min(following if following is not None else end, end)
 
-    def _checkpoint(self, first: int, n: int) -> int | None:
-        """The first knot n checkpoints after knot ``first``; None if not fixed yet."""
+    def _checkpoint(self, index: int, first: int, n: int) -> int | None:
+        """The first knot n checkpoints after knot ``first`` (run ``index``); None if not fixed yet."""
         t_first = self._times[first]
-        j = bisect.bisect_left(self._times, n * TURN_VERDICT_EVERY_S, lo=first, key=lambda t: t - t_first)
+        # Knots before the last judged one (forgotten) all come before the checkpoint being sought.
+        sums = self._turn_sums.get((index, first))
+        lo = sums.b if sums is not None else first
+        j = bisect.bisect_left(self._times, n * TURN_VERDICT_EVERY_S, lo=lo, key=lambda t: t - t_first)
         return j if j < self._estimator.knots_fixed else None
 
     def _floquet(self, index: int, first: int, checkpoint: int) -> tuple:
         """(steady, Floquet says UNSTABLE on the steady turn of the mean rate and speed judged at ``checkpoint``,
         that mean rate); not steady: (False, False, the mean rate)."""
         ramp_s = RAMP_LAGS * self.config.live.lag_s
-        a = bisect.bisect_left(self._times, self._times[first] + ramp_s, lo=first)
-        b = bisect.bisect_right(self._times, self._times[checkpoint] - ramp_s, lo=first, hi=checkpoint + 1) - 1
+        key = (index, first)
+        sums = self._turn_sums.get(key)
+        if sums is None:
+            a = bisect.bisect_left(self._times, self._times[first] + ramp_s, lo=first)
+            lo = first
+        else:
+            a, lo = sums.a, sums.b
+        b = bisect.bisect_right(self._times, self._times[checkpoint] - ramp_s, lo=lo, hi=checkpoint + 1) - 1
         if b - a < 1:
             return False, False, 0.0
-        v_north, v_east, heading = self._estimator.cubics(a, b)
-        rates = heading.coefficients[2]
-        speeds = np.hypot(v_north.coefficients[3], v_east.coefficients[3])
+        if sums is None:
+            values, _ = self._estimator.knot_values(a, a + 1)
+            psi_a = float(values[2, 0])
+            sums = _TurnSums(a, self._times[a], ShipState(self._lat[a], self._lon[a], float(wrap_2pi(psi_a)), 0.0),
+                             psi_a)
+            self._turn_sums[key] = sums
+        sums.advance(b, *self._estimator.knot_values(sums.b, b))
+        heading = self._estimator.cubics(b - 1, b)[2]
         psi_b = float(heading.value_and_rate(heading.breaks_s[-1])[0])
-        mean_rate = (psi_b - float(heading.coefficients[3, 0])) / (self._times[b] - self._times[a])
+        mean_rate = (psi_b - sums.psi_rad) / (self._times[b] - sums.t_s)
         steady = (abs(mean_rate) >= self._labels_config.turn_rate_rad_s
-                  and float(np.max(np.abs(rates - mean_rate))) <= STEADY_FRACTION * abs(mean_rate))
+                  and sums.max_rate_deviation(mean_rate) <= STEADY_FRACTION * abs(mean_rate))
         if not steady:
             return False, False, mean_rate
-        turn = PlannedSegment(index, Segment(SegmentKind.TURN, self._times[b] - self._times[a], mean_rate),
-                              self._times[a], ShipState(self._lat[a], self._lon[a],
-                                                        float(wrap_2pi(heading.coefficients[3, 0])),
-                                                        float(np.mean(speeds))))
+        turn = PlannedSegment(index, Segment(SegmentKind.TURN, self._times[b] - sums.t_s, mean_rate), sums.t_s,
+                              dataclasses.replace(sums.state, speed_mps=sums.speed_sum / (b - a)))
         analysis = analyse_turn(turn, self.earth.schuler_frequency_rad_s, self._base.gyro.damping, self.earth)
         return True, analysis.verdict == UNSTABLE_VERDICT, mean_rate
 
