@@ -34,7 +34,10 @@ Rules:
    at checkpoint n, judged on the knots from RAMP_LAGS lag_s after the turn's start to
    RAMP_LAGS lag_s before the checkpoint (where the estimator's window has the turn's
    ramps in it); the turn is steady there when the rate of turn at every knot stays within
-   STEADY_FRACTION of the mean rate, and only then does Floquet's verdict apply. The
+   STEADY_FRACTION of the mean rate, and only then does Floquet's verdict apply. Those knots
+   are read once, as the checkpoints pass them (_TurnSums: the first knot's time, heading and
+   position, running extremes of the rate, the sum of the speeds), so a circulation of any
+   length costs the same per checkpoint and keeps no knots behind the last one. The
    scripted mode's growth verdict on a finite cruise or speed change needs the segment's
    whole duration, which live input does not know: live, those segments have the
    frozen-time verdict of the open-ended cruise.
@@ -62,9 +65,11 @@ difference at lag_s 1 (three samples a window: no smoothing), 0.012 deg and 0.20
 lag_s 5 (the window's least-squares cubic smooths; the table for lag_s 1-20 is in
 :mod:`gyrocompass_sim.motion.live_estimator`); bounds 0.05 deg and 0.8 nu, 0.02 deg and
 0.3 nu. Memory: spans are forgotten once emitted, knots once no later block reads them
-(a turn's from its start while its verdicts need them; the first knot of every run is
-kept), so steady 100 Hz input keeps a window's worth: memory after 300 and after 1200
-samples differs by less than 16 kB (0.75 kB a sample if every one were kept).
+(a turn's from the last checkpoint judged; the first knot of every run is kept), so steady
+100 Hz input keeps a window's worth: memory after 300 and after 1200 samples differs by less
+than 16 kB (0.75 kB a sample if every one were kept); on a 100 Hz turn, after 20 s and after
+80 s, by 9 kB (1.8 MB while a turn's verdicts read it from its start), and the knots read
+per 10 s of the turn stay at about 4500 (they grew by 1000 every 10 s).
 offer() + blocks() per sample of 100 Hz input in steady cruise, 10 Hz out (samples 2000-4000):
 median 0.47 to 0.54 ms, p99 2.2 to 3.0 ms of the thread's CPU time, on 2 cores shared by
 five busy processes; the p99 is the polls that emit: Simulator.block takes 1.4 ms a call,

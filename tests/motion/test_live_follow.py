@@ -285,23 +285,31 @@ def test_steady_input_keeps_what_a_window_needs_not_every_sample():
     after each, differs by less than 16 kB; keeping every sample it would grow by about 0.75 kB a sample,
     0.68 MB over the 3N (measured)."""
     follower = short_labels_follower()
-    samples = cruise_100hz(4 * MEMORY_N)
+    used = memory_after(follower, cruise_100hz(4 * MEMORY_N), MEMORY_N)
+    assert abs(used[1] - used[0]) < MEMORY_MARGIN_BYTES
+
+
+def memory_after(follower: LiveFollower, samples, n: int, polled=lambda sample: None) -> list:
+    """Memory (tracemalloc) after n and after 4n of ``samples`` offered, blocks() polled after each, then
+    ``polled(sample)``; allocations by numpy's and scipy's own sites, whose cache of small buffers is
+    bounded, and by this file (the samples, the tests' counting) are left out."""
     filters = [tracemalloc.Filter(False, '*/numpy/*'), tracemalloc.Filter(False, '*/scipy/*'),
-               tracemalloc.Filter(False, tracemalloc.__file__)]
+               tracemalloc.Filter(False, tracemalloc.__file__), tracemalloc.Filter(False, __file__)]
     used = []
     tracemalloc.start()
     try:
-        for count in (MEMORY_N, 4 * MEMORY_N):
+        for count in (n, 4 * n):
             for s in itertools.islice(samples, count - follower.accepted):
                 follower.offer(s, arrival(s))
                 follower.blocks(arrival(s))
+                polled(s)
             gc.collect()
             snapshot = tracemalloc.take_snapshot().filter_traces(filters)
             used.append(sum(stat.size for stat in snapshot.statistics('filename')))
     finally:
         tracemalloc.stop()
-    assert follower.accepted == 4 * MEMORY_N
-    assert abs(used[1] - used[0]) < MEMORY_MARGIN_BYTES
+    assert follower.accepted == 4 * n
+    return used
 
 
 def test_forgetting_does_not_change_a_bit():
@@ -318,3 +326,72 @@ def test_forgetting_does_not_change_a_bit():
     a, b = columns(each), columns(once)
     assert a['t_s'].size >= 15   # 10 Hz out: the first 2 of the 3 s
     assert all(np.array_equal(a[f], b[f], equal_nan=a[f].dtype.kind == 'f') for f in a)
+
+
+def turn_100hz(n: int):
+    """n samples of a steady 1 deg/s starboard turn from the start, 10 kn at 45 deg N, 100 Hz (flat-Earth steps)."""
+    v, rate, r = 10.0 * KNOT_MPS, math.radians(1.0), 6_371_000.0
+    lat, lon = math.radians(45.0), 0.1
+    for k in range(n):
+        heading = math.fmod(rate * k * 0.01, 2.0 * math.pi)
+        yield MotionSample(EPOCH_NS + k * 10_000_000, lat, lon, v, heading, heading)
+        lat += v * math.cos(heading) * 0.01 / r
+        lon += v * math.sin(heading) * 0.01 / (r * math.cos(lat))
+
+
+# 20 s of the turn: past its first verdict (checkpoint 10 s, fixed a lag later). N and 4N samples are
+# both whole checkpoints into the turn, so what is kept between checkpoints is at the same point.
+TURN_N = 2000
+TURN_WINDOW_S = 10.0   # knots read are counted per checkpoint interval of the turn
+
+
+@pytest.fixture(scope='module')
+def long_turn():
+    """(memory at N and at 4N samples, knots read per poll in each 10 s of the turn, turn verdicts): a follower
+    fed 4N samples of the 100 Hz turn, polled after each."""
+    scenario = live_scenario(SHORT[0][0], {'duration_s': 0.0})
+    follower = LiveFollower(scenario, motion_config(scenario.parameter_dict))
+    estimator = follower._estimator
+    reads = {'now': 0}
+    cubics, knot_values = estimator.cubics, estimator.knot_values
+
+    def counted_cubics(first, last):
+        reads['now'] += last - first + 1
+        return cubics(first, last)
+
+    def counted_knot_values(first, stop):
+        reads['now'] += stop - first
+        return knot_values(first, stop)
+
+    estimator.cubics, estimator.knot_values = counted_cubics, counted_knot_values
+    per_window = {}   # window -> (knots read, most in one poll)
+
+    def polled(sample):
+        window = math.floor((sample.stamp_ns - EPOCH_NS) * 1e-9 / TURN_WINDOW_S)
+        total, most = per_window.get(window, (0, 0))
+        per_window[window] = (total + reads['now'], max(most, reads['now']))
+        reads['now'] = 0
+
+    used = memory_after(follower, turn_100hz(4 * TURN_N), TURN_N, polled)
+    return used, per_window, dict(follower._verdicts)
+
+
+def test_memory_stays_flat_on_a_long_turn(long_turn):
+    """Memory after N and after 4N samples of the 100 Hz turn differs by less than 16 kB (9 kB measured): a
+    turn's verdicts keep running extremes and sums, not its knots from its start (kept, they grew by 1.8 MB
+    over the 3N, measured)."""
+    used, _, verdicts = long_turn
+    assert verdicts and all(steady for steady, _, _ in verdicts.values())   # Floquet's verdicts were judged
+    assert abs(used[1] - used[0]) < MEMORY_MARGIN_BYTES
+
+
+def test_work_per_poll_does_not_grow_with_the_turn(long_turn):
+    """The knots read (cubics and knot values) in the turn's third 10 s and in its last, in all and in the
+    poll that reads most: the same within 5 % (4564 and 4578 knots, 1017 and 1026 in one poll, measured: the
+    checkpoints fall on slightly different knots). Reading the turn from its start at each checkpoint, they
+    grew by 1000 knots every 10 s (5163 to 10177, 1616 to 6625). The second 10 s holds the first verdict,
+    which sets up the sums from the turn's start."""
+    _, per_window, _ = long_turn
+    early, late = per_window[2], per_window[max(per_window)]
+    assert max(per_window) == 7   # the 80 s of the turn
+    assert late[0] <= 1.05 * early[0] and late[1] <= 1.05 * early[1]
