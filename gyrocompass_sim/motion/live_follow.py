@@ -73,7 +73,13 @@ per 10 s of the turn stay at about 4500 (they grew by 1000 every 10 s).
 offer() + blocks() per sample of 100 Hz input in steady cruise, 10 Hz out (samples 2000-4000):
 median 0.47 to 0.54 ms, p99 2.2 to 3.0 ms of the thread's CPU time, on 2 cores shared by
 five busy processes; the p99 is the polls that emit: Simulator.block takes 1.4 ms a call,
-0.86 ms of it the integrator's new solver and steps over the span.
+0.86 ms of it the integrator's new solver and steps over the span. On a steady 1 deg/s turn
+(100 Hz in, 10 Hz out, polls from 40 s to 620 s): median 0.47 ms, p99 2.2 ms, max 9.5 ms, the
+same as in cruise but for the polls at a checkpoint (one in 1000), 5 to 10 ms, 2 ms of it
+analyse_turn; reading the turn from its start at each checkpoint would cost 0.41 s there
+600 s into the turn. The poll at which a run's label becomes final emits the samples its
+label held back (rule 2: up to min_segment_s of them, 100 at 10 Hz) at once, 36 to 68 ms:
+a delay by design, not a stall of the integrator.
 """
 
 from __future__ import annotations
