@@ -78,8 +78,8 @@ five busy processes; the p99 is the polls that emit: Simulator.block takes 1.4 m
 same as in cruise but for the polls at a checkpoint (one in 1000), 5 to 10 ms, 2 ms of it
 analyse_turn; reading the turn from its start at each checkpoint would cost 0.41 s there
 600 s into the turn. The poll at which a run's label becomes final emits the samples its
-label held back (rule 2: up to min_segment_s of them, 100 at 10 Hz) at once, 36 to 68 ms:
-a delay by design, not a stall of the integrator.
+label held back (rule 2: up to min_segment_s of them, 100 at 10 Hz) at once, 36 to 74 ms
+(one with a 36 ms full collection of Python's garbage collector in it): a delay by design.
 """
 
 from __future__ import annotations

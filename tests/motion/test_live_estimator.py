@@ -195,3 +195,18 @@ def test_a_tail_reads_what_it_keeps_and_refuses_what_it_forgot(index, readable):
     else:
         with pytest.raises(IndexError, match='forgotten'):
             tail[index]
+
+
+@pytest.mark.parametrize('first, stop', [(0, 1), (10, 300), (299, 299)])
+def test_knot_values_are_what_the_pieces_from_those_knots_start_with(turn_track, first, stop):
+    """knot_values: the values and slopes at knots first..stop-1 are, bit for bit, the cubics' two lowest
+    coefficients there (f(0) = y0, f'(0) = d0 of each piece); knots forgotten are refused."""
+    estimator = fed(list(turn_track.samples())[:400])
+    values, slopes = estimator.knot_values(first, stop)
+    pieces = estimator.cubics(first, stop + 1)
+    assert values.shape == slopes.shape == (3, stop - first)
+    assert all(np.array_equal(values[c], p.coefficients[3, :-1]) and np.array_equal(slopes[c], p.coefficients[2, :-1])
+               for c, p in enumerate(pieces))
+    estimator.forget_before(first + 1)
+    with pytest.raises(ValueError, match='fixed and kept'):
+        estimator.knot_values(first, stop)
