@@ -13,7 +13,10 @@ whenever they arrive:
   SIGINT to its children and a terminal's Ctrl-C reaches the whole process group as well,
   so two signals in a row are the usual case;
 * rclpy's own handlers, installed by ``rclpy.init`` on top of these, chain to them and wake
-  the executor's wait, so a node blocked in ``spin_once`` sees the signal at once.
+  the executor's wait, so a node blocked in ``spin_once`` sees the signal at once;
+* an object of rclpy that the Stop interrupted half-built (a Task of the executor) fails in its
+  ``__del__`` later; once a signal has come, :func:`_unraisable` drops that failure instead of
+  printing its traceback.
 
 A configuration the node cannot run with gives one line and status 2.
 """
@@ -67,6 +70,16 @@ def install_signal_handlers() -> None:
     """SIGINT and SIGTERM raise :class:`Stop` once, then are ignored."""
     for number in STOP_SIGNALS:
         signal.signal(number, ENDING.handle)
+    sys.unraisablehook = _unraisable
+
+
+def _unraisable(unraisable) -> None:
+    """sys.unraisablehook: after a stop signal, drop the AttributeError of an rclpy object's ``__del__``
+    (the Stop left it without the attributes its ``__init__`` had yet to set); report the rest."""
+    where = getattr(unraisable.object, '__module__', None) or ''
+    if ENDING.signalled and isinstance(unraisable.exc_value, AttributeError) and where.startswith('rclpy'):
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def stop_requested() -> bool:

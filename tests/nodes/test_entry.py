@@ -63,3 +63,26 @@ def test_signals_at_any_moment_end_the_node_cleanly(tmp_path, name, sig, count, 
             proc.wait()
     assert proc.returncode == 0, err
     assert 'Traceback' not in err, err
+
+
+# An rclpy Task whose __init__ a Stop interrupted lacks _exception, which its __del__ reads.
+HALF_BUILT_TASK = '''
+import gc, sys
+from rclpy.task import Task
+from gyrocompass_sim.nodes import entry
+entry.install_signal_handlers()
+entry.ENDING.signalled = sys.argv[1] == 'signalled'
+task = Task.__new__(Task)
+del task
+gc.collect()
+'''
+
+
+@pytest.mark.parametrize(('state', 'reported'), [('signalled', False), ('running', True)])
+def test_a_half_built_rclpy_object_is_silent_only_after_a_stop_signal(state, reported):
+    import sys
+
+    result = subprocess.run([sys.executable, '-c', HALF_BUILT_TASK, state], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert ("AttributeError: 'Task' object has no attribute '_exception'" in result.stderr) is reported, result.stderr
