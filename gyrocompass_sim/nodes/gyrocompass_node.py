@@ -13,6 +13,7 @@ each block the LiveFollower makes final goes out through the same MessageFactory
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 
@@ -132,6 +133,10 @@ class GyrocompassNode(Node):
         self._wait_for_matching(executor)
         if self.live is not None:
             self.live.start()
+            # What start-up made (modules, the node, the scenario) lives as long as the process: out of the
+            # collector's sight, a full collection no longer walks it in the middle of an input's callback.
+            gc.collect()
+            gc.freeze()
             while self.context.ok() and not stop_requested():
                 executor.spin_once(timeout_sec=0.1)
             return

@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import re
+import struct
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -36,7 +37,8 @@ from gyrocompass_sim.physics.angles import wrap_2pi, wrap_pi
 from gyrocompass_sim.physics.earth import Earth
 from gyrocompass_sim.sim import params, topics
 from gyrocompass_sim.sim.scenario import Scenario
-from gyrocompass_sim.sim.stamps import stamp_to_ns
+from gyrocompass_sim.sim.stamps import ns_from_sec_nanosec, stamp_to_ns
+from gyrocompass_sim.wire.cdr import ENCAPSULATION, string_at
 from gyrocompass_sim.wire.messages import diagnostic_array
 
 NMEA_POLL_HZ = 100.0     # the UDP socket is read this often (a datagram waits at most 10 ms)
@@ -73,6 +75,35 @@ def carried(latitude_rad: float, longitude_rad: float, v_north_mps: float, v_eas
     latitude = latitude_rad + v_north_mps * dt_s / earth.radius_m
     middle = 0.5 * (latitude + latitude_rad)
     return latitude, float(wrap_pi(longitude_rad + v_east_mps * dt_s / (earth.radius_m * math.cos(middle))))
+
+
+# nav_msgs/Odometry in CDR after its two frame strings (8-aligned from the end of the header): pose.pose's
+# position (3 doubles) and orientation (4), pose.covariance (36), then twist.twist.linear (3), angular (3)
+# and twist.covariance (36).
+_STAMP = struct.Struct('<iI')
+_ORIENTATION = struct.Struct('<4d')
+_LINEAR_XY = struct.Struct('<2d')
+_ORIENTATION_AT, _LINEAR_AT, _ODOMETRY_TAIL = 3 * 8, (7 + 36) * 8, (7 + 36 + 6 + 36) * 8
+
+
+def odometry_cdr_parts(data: bytes) -> tuple:
+    """(frame_id, child_frame_id, stamp_ns, orientation (x, y, z, w), body velocity (v_x, v_y) m/s) of a
+    nav_msgs/Odometry from its CDR (little endian, XCDR1, as rmw writes it), read without building the message.
+
+    Raises ValueError (one line) for other data: another encapsulation, or too few bytes.
+    """
+    if data[:2] != ENCAPSULATION[:2]:
+        raise ValueError(f'not little-endian CDR (encapsulation {data[:2].hex()})')
+    if len(data) < 12:
+        raise ValueError(f'{len(data)} bytes are too few for an Odometry')
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    frame_id, offset = string_at(data, 12)
+    child_frame_id, offset = string_at(data, offset)
+    offset += -(offset - len(ENCAPSULATION)) % 8
+    if len(data) < offset + _ODOMETRY_TAIL:
+        raise ValueError(f'{len(data)} bytes are too few for an Odometry with these frame ids')
+    return (frame_id, child_frame_id, ns_from_sec_nanosec(sec, nanosec), _ORIENTATION.unpack_from(data, offset +
+            _ORIENTATION_AT), _LINEAR_XY.unpack_from(data, offset + _LINEAR_AT))
 
 
 class Throttle:
@@ -167,8 +198,10 @@ class LiveMotion:
                                            self.qos)
             self.input_name = f'ShipMotion on {sub.topic_name}'
         else:
+            # Raw: only the stamp, frames, orientation and velocity are read (odometry_cdr_parts), at a
+            # fraction of the cost of building the whole message with its two covariances.
             sub = node.create_subscription(Odometry, self.values['motion.odometry_topic'], self._on_odometry,
-                                           self.qos)
+                                           self.qos, raw=True)
             self.input_name = f'Odometry on {sub.topic_name}'
             fix_topic = self.values['motion.navsatfix_topic']
             if fix_topic:
@@ -190,15 +223,20 @@ class LiveMotion:
             return
         self._fix = _Position(stamp_to_ns(msg.header.stamp), math.radians(msg.latitude), math.radians(msg.longitude))
 
-    def _on_odometry(self, msg) -> None:
+    def _on_odometry(self, data: bytes) -> None:
         arrival_ns = time.monotonic_ns()
-        if msg.header.frame_id != self.world_frame or msg.child_frame_id != self.child_frame:
+        try:
+            frame_id, child_frame_id, stamp_ns, orientation, body_velocity = odometry_cdr_parts(data)
+        except ValueError as e:
             self.refused += 1
-            self._warn(f'Odometry rejected: frame_id {msg.header.frame_id!r}, child_frame_id '
-                       f'{msg.child_frame_id!r}; motion.world_frame is {self.world_frame!r}, '
-                       f'motion.child_frame {self.child_frame!r}', f'frame {msg.header.frame_id} {msg.child_frame_id}')
+            self._warn(f'Odometry rejected: {e}', 'undecodable')
             return
-        stamp_ns, orientation, body_velocity = odometry_parts(msg)
+        if frame_id != self.world_frame or child_frame_id != self.child_frame:
+            self.refused += 1
+            self._warn(f'Odometry rejected: frame_id {frame_id!r}, child_frame_id '
+                       f'{child_frame_id!r}; motion.world_frame is {self.world_frame!r}, '
+                       f'motion.child_frame {self.child_frame!r}', f'frame {frame_id} {child_frame_id}')
+            return
         base = self._fix if self.values['motion.navsatfix_topic'] else self._reckoned
         if base is None and not self.values['motion.navsatfix_topic']:
             base = _Position(stamp_ns, self._start.latitude_rad, self._start.longitude_rad)

@@ -138,5 +138,16 @@ def string_cdr(text: str) -> bytes:
 
 def string_of_cdr(data: bytes) -> str:
     """The text of a ``std_msgs/String`` from its CDR (the inverse of :func:`string_cdr`)."""
-    length = int.from_bytes(data[_HEADER:_HEADER + 4], 'little')
-    return data[_HEADER + 4:_HEADER + 4 + length - 1].decode()
+    return string_at(data, _HEADER)[0]
+
+
+def string_at(data: bytes, offset: int) -> tuple:
+    """(text, the offset after it) of the CDR string at ``offset`` of a serialized message, as
+    :func:`put_string` writes it: ``offset`` is first aligned to 4 bytes counted from the end of the
+    header. Raises ValueError when the string does not fit in ``data``."""
+    offset += -(offset - _HEADER) % 4
+    length = int.from_bytes(data[offset:offset + 4], 'little')
+    end = offset + 4 + length
+    if offset + 4 > len(data) or length < 1 or end > len(data):
+        raise ValueError(f'a CDR string at byte {offset} does not fit in {len(data)} bytes')
+    return data[offset + 4:end - 1].decode(errors='replace'), end

@@ -5,8 +5,9 @@ import math
 import pytest
 from gyrocompass_msgs.msg import ShipMotion
 from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
 
-from gyrocompass_sim.nodes.live_motion import carried, odometry_parts, ship_motion_sample
+from gyrocompass_sim.nodes.live_motion import carried, odometry_cdr_parts, odometry_parts, ship_motion_sample
 from gyrocompass_sim.motion.odometry import odometry_sample
 from gyrocompass_sim.physics.earth import EARTH
 from gyrocompass_sim.sim.stamps import ns_to_sec_nanosec
@@ -64,3 +65,29 @@ def test_carried_position_follows_the_closed_form_of_a_northbound_and_an_eastbou
     # Eastbound: lambda grows by v dt / (R cos phi) (on a parallel, exact).
     lat, lon = carried(phi, 0.3, 0.0, v, dt, EARTH)
     assert lat == phi and math.isclose(lon, 0.3 + v * dt / (EARTH.radius_m * math.cos(phi)), rel_tol=1e-14)
+
+
+@pytest.mark.parametrize('frame_id, child_frame_id', [('odom', 'base_link'), ('', ''), ('o', 'ab'), ('map', 'abc'),
+                                                      ('abcdefg', 'h'), ('world_enu', 'ship/base_link_0')])
+def test_odometry_cdr_parts_read_what_deserialization_gives(frame_id, child_frame_id):
+    # Frame ids of 0 to 16 characters move the pose through every 8-byte alignment.
+    msg = odometry(1_700_000_000_123_456_789, math.radians(37.0), 3.0, -4.0)
+    msg.header.frame_id, msg.child_frame_id = frame_id, child_frame_id
+    msg.pose.pose.orientation.x, msg.pose.pose.orientation.y = 0.01, -0.02
+    msg.pose.covariance[0] = msg.twist.covariance[35] = 7.0
+    msg.twist.twist.linear.z, msg.twist.twist.angular.z = 9.0, 11.0
+    parts = odometry_cdr_parts(serialize_message(msg))
+    assert parts == (frame_id, child_frame_id, *odometry_parts(msg))
+
+
+@pytest.mark.parametrize('cut', [0, 1, 11, 20, 100, -1])
+def test_odometry_cdr_parts_refuse_truncated_data_in_one_line(cut):
+    data = serialize_message(odometry(1_700_000_000_000_000_000, 0.5, 1.0, 2.0))
+    with pytest.raises(ValueError, match='too few|does not fit|not little-endian'):
+        odometry_cdr_parts(data[:cut])
+
+
+def test_odometry_cdr_parts_refuse_big_endian_cdr():
+    data = serialize_message(odometry(1_700_000_000_000_000_000, 0.5, 1.0, 2.0))
+    with pytest.raises(ValueError, match='not little-endian CDR'):
+        odometry_cdr_parts(b'\x00\x00' + data[2:])
