@@ -44,7 +44,8 @@ class PiecewiseCubic:
     def interval(self, t_s) -> np.ndarray:
         """Index of the knot interval of each time (clipped to the first and last)."""
         i = np.searchsorted(self.breaks_s, t_s, side='right') - 1
-        return np.clip(i, 0, self.breaks_s.size - 2)
+        # The same indices as np.clip at half its cost: the live follower asks for one time at a time.
+        return np.minimum(np.maximum(i, 0), self.breaks_s.size - 2)
 
     def value_and_rate(self, t_s) -> tuple:
         """(f, f') at ``t_s`` (array or scalar)."""
