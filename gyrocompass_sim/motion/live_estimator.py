@@ -285,10 +285,13 @@ class LiveEstimator:
         return self._stamp_ns[-1] if self._stamp_ns else None
 
     def _cubic(self, component: int, first: int, last: int) -> PiecewiseCubic:
-        t, y, d = self._t, self._values[component], self._slopes[component]
+        # One slice of each Tail (cubics() checked that none of first..last is forgotten), not an indexing per
+        # knot: a span of a few knots is asked for at every input.
+        t = self._t[first:last + 1]
+        y, d = self._values[component][first:last + 1], self._slopes[component][first:last + 1]
         c = np.array([hermite_coefficients(t[i + 1] - t[i], y[i], y[i + 1], d[i], d[i + 1])
-                      for i in range(first, last)])
-        return PiecewiseCubic(np.array(t[first:last + 1]), np.ascontiguousarray(c.T))
+                      for i in range(last - first)])
+        return PiecewiseCubic(np.array(t), np.ascontiguousarray(c.T))
 
     def cubics(self, first: int, last: int) -> tuple:
         """(v_N, v_E, heading) as PiecewiseCubics over the fixed knots first..last (first < last < knots_fixed),
