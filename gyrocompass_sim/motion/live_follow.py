@@ -99,7 +99,7 @@ from gyrocompass_sim.physics.angles import wrap_2pi
 from gyrocompass_sim.physics.earth import Earth
 from gyrocompass_sim.physics.measured_route import MeasuredMotion, MeasuredSegment, longitudes_at_knots
 from gyrocompass_sim.physics.motion import (MAX_ABS_LATITUDE_RAD, MIN_EASTWARD_SPEED_FRACTION_OF_RU,
-                                            PlannedSegment, Segment, SegmentKind, ShipState,
+                                            PlannedSegment, Segment, SegmentKind, ShipState, carried,
                                             eastward_inertial_speed)
 from gyrocompass_sim.physics.stability_floquet import UNSTABLE as UNSTABLE_VERDICT, analyse_turn
 from gyrocompass_sim.sim.params import ConfigError, MotionSource
@@ -440,12 +440,10 @@ class LiveFollower:
         until_ns = last.stamp_ns + (now_ns - self._input.last_arrival_ns) - self._input.timeout_ns
         course = last.course_rad if math.isfinite(last.course_rad) else 0.0
         v_north, v_east = last.speed_mps * math.cos(course), last.speed_mps * math.sin(course)
-        r = self.earth.radius_m
         while last.stamp_ns + (self._held + 1) * self._hold_step_ns <= until_ns:
             self._held += 1
-            dt_s = self._held * self._hold_step_ns * 1e-9
-            lat = last.latitude_rad + v_north * dt_s / r
-            lon = last.longitude_rad + v_east * dt_s / (r * math.cos(0.5 * (lat + last.latitude_rad)))
+            lat, lon = carried(last.latitude_rad, last.longitude_rad, v_north, v_east,
+                               self._held * self._hold_step_ns * 1e-9, self.earth)
             self._estimator.add(MotionSample(last.stamp_ns + self._held * self._hold_step_ns, lat, lon,
                                              last.speed_mps, last.course_rad, last.heading_rad))
 

@@ -33,8 +33,8 @@ from gyrocompass_sim.motion.live_follow import LiveFollower
 from gyrocompass_sim.motion.nmea_udp import NmeaUdpReceiver
 from gyrocompass_sim.motion.odometry import odometry_sample
 from gyrocompass_sim.motion.samples import MotionSample
-from gyrocompass_sim.physics.angles import wrap_2pi, wrap_pi
-from gyrocompass_sim.physics.earth import Earth
+from gyrocompass_sim.physics.angles import wrap_2pi
+from gyrocompass_sim.physics.motion import carried
 from gyrocompass_sim.sim import params, topics
 from gyrocompass_sim.sim.scenario import Scenario
 from gyrocompass_sim.sim.stamps import ns_from_sec_nanosec, stamp_to_ns
@@ -64,17 +64,6 @@ def odometry_parts(msg) -> tuple:
     q = msg.pose.pose.orientation
     v = msg.twist.twist.linear
     return stamp_to_ns(msg.header.stamp), (q.x, q.y, q.z, q.w), (v.x, v.y)
-
-
-def carried(latitude_rad: float, longitude_rad: float, v_north_mps: float, v_east_mps: float, dt_s: float,
-            earth: Earth) -> tuple:
-    """The position ``dt_s`` later at constant (v_N, v_E): phi' = v_N / R, lambda' = v_E / (R cos phi).
-
-    Koshlyakov (1962), the position equations of eq. (1.5)'s ship, one midpoint step.
-    """
-    latitude = latitude_rad + v_north_mps * dt_s / earth.radius_m
-    middle = 0.5 * (latitude + latitude_rad)
-    return latitude, float(wrap_pi(longitude_rad + v_east_mps * dt_s / (earth.radius_m * math.cos(middle))))
 
 
 # nav_msgs/Odometry in CDR after its two frame strings (8-aligned from the end of the header): pose.pose's

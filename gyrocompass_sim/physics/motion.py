@@ -161,6 +161,16 @@ class PlannedSegment:
                 speed * math.sin(psi) / (earth.radius_m * math.cos(latitude_rad)))
 
 
+def carried(latitude_rad: float, longitude_rad: float, v_north_mps: float, v_east_mps: float, dt_s: float,
+            earth: Earth = EARTH) -> tuple:
+    """The position (phi, lambda), rad, ``dt_s`` s later at constant (v_N, v_E) m/s: one midpoint step of
+    phi' = v_N / R, lambda' = v_E / (R cos phi), the position equations of Koshlyakov (1962), eq. (1.5)'s ship;
+    lambda in (-pi, pi]."""
+    latitude = latitude_rad + v_north_mps * dt_s / earth.radius_m
+    middle = 0.5 * (latitude + latitude_rad)
+    return latitude, float(wrap_pi(longitude_rad + v_east_mps * dt_s / (earth.radius_m * math.cos(middle))))
+
+
 def eastward_inertial_speed(latitude_rad, v_east_mps, earth: Earth = EARTH):
     """V = R U cos(phi) + v_E, m/s: Koshlyakov (1962), eqs. (1.2)-(1.5).
 

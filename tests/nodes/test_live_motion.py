@@ -7,7 +7,8 @@ from gyrocompass_msgs.msg import ShipMotion
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from gyrocompass_sim.nodes.live_motion import carried, odometry_cdr_parts, odometry_parts, ship_motion_sample
+from gyrocompass_sim.physics.motion import carried
+from gyrocompass_sim.nodes.live_motion import odometry_cdr_parts, odometry_parts, ship_motion_sample
 from gyrocompass_sim.motion.odometry import odometry_sample
 from gyrocompass_sim.physics.earth import EARTH
 from gyrocompass_sim.sim.stamps import ns_to_sec_nanosec
